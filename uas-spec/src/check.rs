@@ -206,11 +206,13 @@ enum Ty {
     Enum(usize),
 }
 
-/// A name bound by `for` or a define parameter: a checked expression and its type.
+/// A name bound by `for` or a define parameter: a checked expression (its value at the step
+/// where it was written), its type, and where it was written.
 #[derive(Clone, Debug)]
 struct Binding {
     expr: Expr,
     ty: Ty,
+    span: Span,
 }
 
 struct Define<'a> {
@@ -246,6 +248,17 @@ struct Checker<'a> {
     clauses: Vec<core::Clause>,
     ctx: Ctx,
     next_aux: usize,
+    /// Memory variables of past and bounded operators, with the expression (over current
+    /// values) that their next value equals: their defining clause `next(m) == update`.
+    memory: HashMap<usize, Expr>,
+    /// Operator occurrences already lowered (operator, sample count, arguments), so that
+    /// equal occurrences share one memory variable.
+    op_cache: HashMap<String, usize>,
+    /// Counter for the names of operator memory variables (`__once0`, `__held_for1`, ..).
+    next_op: usize,
+    /// Checking an unused define, whose parameters are placeholders (whose values say
+    /// nothing about a sample count computed from them).
+    placeholders: bool,
 }
 
 fn check_machine(
@@ -326,6 +339,10 @@ fn check_machine(
         clauses: Vec::new(),
         ctx: Ctx::Free,
         next_aux: 0,
+        memory: HashMap::new(),
+        op_cache: HashMap::new(),
+        next_op: 0,
+        placeholders: false,
     };
     let mut taken: HashMap<String, Span> = HashMap::new();
     let mut claim = |ck: &mut Checker, id: &Ident, what: &str| -> bool {
@@ -338,7 +355,9 @@ fn check_machine(
                     ),
             );
             false
-        } else if ["next", "ite", "min", "max", "true", "false"].contains(&id.name.as_str()) {
+        } else if ["next", "ite", "min", "max", "true", "false"].contains(&id.name.as_str())
+            || PastOp::from_name(&id.name).is_some()
+        {
             ck.diags.push(Diagnostic::error(
                 id.span,
                 format!("`{}` is a built-in name and cannot be redefined", id.name),
@@ -533,12 +552,21 @@ fn check_machine(
                 Ty::Bool => Expr::Bool(false),
                 _ => Expr::Int(0),
             };
-            scope.insert(p, Binding { expr, ty: t });
+            scope.insert(
+                p,
+                Binding {
+                    expr,
+                    ty: t,
+                    span: d.span,
+                },
+            );
         }
         ck.ctx = Ctx::Free;
         let saved = ck.used.clone();
         ck.expanding.push(d.name.name.clone());
+        ck.placeholders = true;
         let _ = ck.expr(&d.body, false, &scope);
+        ck.placeholders = false;
         ck.expanding.pop();
         ck.used = saved;
     }
@@ -597,7 +625,17 @@ type Scope = HashMap<String, Binding>;
 
 impl<'a> Checker<'a> {
     fn err(&mut self, span: Span, msg: impl Into<String>) {
-        self.diags.push(Diagnostic::error(span, msg));
+        let d = Diagnostic::error(span, msg);
+        // The same message at the same place once (a define parameter used twice, say).
+        let same = |o: &Diagnostic| {
+            o.is_error()
+                && o.message == d.message
+                && (o.span.line, o.span.col, o.span.end_line, o.span.end_col)
+                    == (span.line, span.col, span.end_line, span.end_col)
+        };
+        if !self.diags.iter().any(same) {
+            self.diags.push(d);
+        }
     }
 
     fn ty_name(&self, t: Ty) -> String {
@@ -779,7 +817,15 @@ impl<'a> Checker<'a> {
                     self.ctx = saved;
                     for (e, t, text) in vals {
                         let mut inner = scope.clone();
-                        inner.insert(var.name.clone(), Binding { expr: e, ty: t });
+                        let span = var.span;
+                        inner.insert(
+                            var.name.clone(),
+                            Binding {
+                                expr: e,
+                                ty: t,
+                                span,
+                            },
+                        );
                         let suf = format!("{suffix}[{text}]");
                         let outer = c.label.as_ref().map(|l| l.name.as_str()).or(outer);
                         self.clauses_block(body, assume, &inner, &suf, outer);
@@ -1126,7 +1172,11 @@ impl<'a> Checker<'a> {
                     self.err(span, "`next` cannot be nested");
                     return None;
                 }
-                return Some((b.expr.shifted_ok(), b.ty));
+                // A define parameter under `next`: its argument one step later, checked
+                // (for assumptions and `init`) at the argument.
+                let at = if b.span.is_known() { b.span } else { span };
+                let (e, ty) = (b.expr.clone(), b.ty);
+                return Some((self.shift_next(&e, at), ty));
             }
             return Some((b.expr.clone(), b.ty));
         }
@@ -1269,6 +1319,10 @@ impl<'a> Checker<'a> {
                 let c = Expr::Cmp(op, Box::new(a.clone()), Box::new(b.clone()));
                 Some((Expr::Ite(Box::new(c), Box::new(a), Box::new(b)), Ty::Int))
             }
+            name if PastOp::from_name(name).is_some() => {
+                let op = PastOp::from_name(name).expect("checked by the guard");
+                self.past_op(op, args, span, in_next, scope)
+            }
             _ if self.defines.contains_key(&f.name) => {
                 self.expand_define(f, args, span, in_next, scope, true)
             }
@@ -1332,12 +1386,19 @@ impl<'a> Checker<'a> {
         let mut inner: Scope = HashMap::new();
         let mut ok = true;
         for ((pname, pty), a) in params.iter().zip(args) {
-            match self.expr(a, in_next, scope) {
+            // Arguments are stored as written (their current-step value); a body under
+            // `next` shifts each use of the parameter (`Checker::path`).
+            match self.expr(a, false, scope) {
                 Some((x, t)) if t == *pty => {
-                    // Arguments are evaluated where they are written: strip the `next` that
-                    // the body may apply again by storing the un-shifted form.
-                    let x = if in_next { x.unshifted() } else { x };
-                    inner.insert(pname.clone(), Binding { expr: x, ty: t });
+                    let span = a.span;
+                    inner.insert(
+                        pname.clone(),
+                        Binding {
+                            expr: x,
+                            ty: t,
+                            span,
+                        },
+                    );
                 }
                 Some((_, t)) => {
                     let (want, got) = (self.ty_name(*pty), self.ty_name(t));
@@ -1529,6 +1590,417 @@ impl<'a> Checker<'a> {
     }
 }
 
+// ---------------------------------------------------------------------------------------------
+// Past-time and bounded operators (docs/language.md, "Past and bounded operators")
+
+/// The largest sample count `k` of `held_for`, `within_last` and `pending_for` (their
+/// counters are ranges of at most 65536 values, the limit of range types).
+const MAX_SAMPLES: i64 = 1 << 16;
+
+/// A past-time or bounded operator. Each occurrence is compiled into a hidden sys-owned
+/// *memory* variable `m` (a bool latch or a saturating counter) that summarizes the steps
+/// before the current one: `m` has a constant value at step 0 and one defining clause
+/// `always next(m) == update(m, args)`. The operator's value at step `t` is a function of
+/// `m` and of the arguments at `t` ([`op_value`]); so it includes the current sample, and
+/// `next(op(..))` is `value(update(m, args), next(args))`, which an assumption may use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum PastOp {
+    Prev,
+    Once,
+    Historically,
+    Since,
+    Triggered,
+    Between,
+    HeldFor,
+    WithinLast,
+    PendingFor,
+}
+
+impl PastOp {
+    const ALL: [PastOp; 9] = [
+        PastOp::Prev,
+        PastOp::Once,
+        PastOp::Historically,
+        PastOp::Since,
+        PastOp::Triggered,
+        PastOp::Between,
+        PastOp::HeldFor,
+        PastOp::WithinLast,
+        PastOp::PendingFor,
+    ];
+
+    fn from_name(s: &str) -> Option<PastOp> {
+        PastOp::ALL.into_iter().find(|o| o.name() == s)
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            PastOp::Prev => "prev",
+            PastOp::Once => "once",
+            PastOp::Historically => "historically",
+            PastOp::Since => "since",
+            PastOp::Triggered => "triggered",
+            PastOp::Between => "between",
+            PastOp::HeldFor => "held_for",
+            PastOp::WithinLast => "within_last",
+            PastOp::PendingFor => "pending_for",
+        }
+    }
+
+    /// The names of the boolean arguments, and whether a sample count `k` follows them.
+    fn params(self) -> (&'static [&'static str], bool) {
+        match self {
+            PastOp::Prev | PastOp::Once | PastOp::Historically => (&["p"], false),
+            PastOp::Since | PastOp::Triggered => (&["p", "q"], false),
+            PastOp::Between => (&["start", "end"], false),
+            PastOp::HeldFor | PastOp::WithinLast => (&["p"], true),
+            PastOp::PendingFor => (&["trigger", "release"], true),
+        }
+    }
+
+    /// How the operator is called, for messages: `held_for(p, k)`.
+    fn signature(self) -> String {
+        let (names, k) = self.params();
+        let mut ps: Vec<&str> = names.to_vec();
+        if k {
+            ps.push("k");
+        }
+        format!("{}({})", self.name(), ps.join(", "))
+    }
+
+    /// The memory variable's domain and its value at step 0; `None` when the operator needs
+    /// no memory (`held_for(p, 1)` and `within_last(p, 1)` are `p`).
+    fn memory(self, k: i64) -> Option<(Domain, i64)> {
+        match self {
+            PastOp::Prev | PastOp::Once | PastOp::Since | PastOp::Between => {
+                Some((Domain::Bool, 0))
+            }
+            PastOp::Historically | PastOp::Triggered => Some((Domain::Bool, 1)),
+            PastOp::HeldFor | PastOp::WithinLast if k == 1 => None,
+            PastOp::HeldFor | PastOp::WithinLast => Some((Domain::Int { lo: 0, hi: k - 1 }, 0)),
+            PastOp::PendingFor => Some((
+                Domain::Int {
+                    lo: 0,
+                    hi: (k - 1).max(1),
+                },
+                0,
+            )),
+        }
+    }
+}
+
+fn not(e: Expr) -> Expr {
+    Expr::Not(Box::new(e))
+}
+
+fn cmp(op: CmpOp, a: &Expr, c: i64) -> Expr {
+    Expr::Cmp(op, Box::new(a.clone()), Box::new(Expr::Int(c)))
+}
+
+fn ite(c: Expr, a: Expr, b: Expr) -> Expr {
+    Expr::Ite(Box::new(c), Box::new(a), Box::new(b))
+}
+
+/// `min(m + 1, cap)` for a counter `m <= cap`.
+fn inc_saturating(m: &Expr, cap: i64) -> Expr {
+    ite(
+        cmp(CmpOp::Ge, m, cap),
+        Expr::Int(cap),
+        Expr::Add(Box::new(m.clone()), Box::new(Expr::Int(1))),
+    )
+}
+
+/// The operator's value at a step, from its memory `m` and its arguments `xs` at that step.
+///
+/// The memory, for each operator (the step before the current one is `t - 1`; "none" at
+/// step 0, where `m` has its initial value):
+/// * `prev`, `once`, `historically`, `since`, `triggered`, `between`: the operator's own
+///   value at `t - 1` (initially false; true for `historically` and `triggered`);
+/// * `held_for(p, k)`: the number of consecutive samples of `p` ending at `t - 1`, at most
+///   `k - 1` (initially 0);
+/// * `within_last(p, k)`: for how many more steps, from `t` on, the last `p` before `t`
+///   keeps the window open: `k - 1 - (t - 1 - i)` for the last `p` at `i`, or 0;
+/// * `pending_for(trigger, release, k)`: the number of samples from the oldest unreleased
+///   trigger to `t - 1` (inclusive), at most `max(k - 1, 1)`, or 0 when none is pending.
+fn op_value(op: PastOp, k: i64, m: &Expr, xs: &[Expr]) -> Expr {
+    let m = m.clone();
+    match op {
+        PastOp::Prev => m,
+        PastOp::Once => Expr::Or(vec![m, xs[0].clone()]),
+        PastOp::Historically => Expr::And(vec![m, xs[0].clone()]),
+        PastOp::Since | PastOp::Triggered => {
+            Expr::Or(vec![xs[1].clone(), Expr::And(vec![xs[0].clone(), m])])
+        }
+        PastOp::Between => Expr::And(vec![not(xs[1].clone()), Expr::Or(vec![xs[0].clone(), m])]),
+        PastOp::HeldFor => Expr::And(vec![xs[0].clone(), cmp(CmpOp::Ge, &m, k - 1)]),
+        PastOp::WithinLast => Expr::Or(vec![xs[0].clone(), cmp(CmpOp::Gt, &m, 0)]),
+        PastOp::PendingFor if k == 1 => Expr::And(vec![
+            not(xs[1].clone()),
+            Expr::Or(vec![cmp(CmpOp::Gt, &m, 0), xs[0].clone()]),
+        ]),
+        PastOp::PendingFor => Expr::And(vec![not(xs[1].clone()), cmp(CmpOp::Ge, &m, k - 1)]),
+    }
+}
+
+/// The memory's next value, from the memory and the arguments now (see [`op_value`]).
+fn op_update(op: PastOp, k: i64, m: &Expr, xs: &[Expr]) -> Expr {
+    match op {
+        PastOp::Prev => xs[0].clone(),
+        PastOp::Once
+        | PastOp::Historically
+        | PastOp::Since
+        | PastOp::Triggered
+        | PastOp::Between => op_value(op, k, m, xs),
+        PastOp::HeldFor => ite(xs[0].clone(), inc_saturating(m, k - 1), Expr::Int(0)),
+        PastOp::WithinLast => ite(
+            xs[0].clone(),
+            Expr::Int(k - 1),
+            ite(
+                cmp(CmpOp::Gt, m, 0),
+                Expr::Sub(Box::new(m.clone()), Box::new(Expr::Int(1))),
+                Expr::Int(0),
+            ),
+        ),
+        PastOp::PendingFor => ite(
+            xs[1].clone(),
+            Expr::Int(0),
+            ite(
+                cmp(CmpOp::Gt, m, 0),
+                inc_saturating(m, (k - 1).max(1)),
+                ite(xs[0].clone(), Expr::Int(1), Expr::Int(0)),
+            ),
+        ),
+    }
+}
+
+impl Checker<'_> {
+    /// Checks and lowers a call of a past or bounded operator.
+    fn past_op(
+        &mut self,
+        op: PastOp,
+        args: &[ast::Expr],
+        span: Span,
+        in_next: bool,
+        scope: &Scope,
+    ) -> Option<(Expr, Ty)> {
+        let (names, has_k) = op.params();
+        let want = names.len() + has_k as usize;
+        if args.len() != want {
+            self.err(
+                span,
+                format!(
+                    "`{}` takes {want} argument(s), {} given: `{}`",
+                    op.name(),
+                    args.len(),
+                    op.signature()
+                ),
+            );
+            return None;
+        }
+        // The arguments are read at the step where the operator is evaluated, so they are
+        // checked outside any `next`; `next(op(..))` shifts the lowered value below.
+        let mut xs = Vec::new();
+        let mut ok = true;
+        for (a, pname) in args.iter().zip(names) {
+            let at = self.written_at(a, scope);
+            match self.expr(a, false, scope) {
+                Some((x, Ty::Bool)) if x.mentions_next() => {
+                    self.err(
+                        at,
+                        format!(
+                            "argument `{pname}` of `{}` uses `next`; past and bounded operators read the current and earlier steps only",
+                            op.name()
+                        ),
+                    );
+                    ok = false;
+                }
+                Some((x, Ty::Bool)) => xs.push(x),
+                Some((_, t)) => {
+                    let tn = self.ty_name(t);
+                    self.err(
+                        at,
+                        format!(
+                            "argument `{pname}` of `{}` must be bool, found {tn}",
+                            op.name()
+                        ),
+                    );
+                    ok = false;
+                }
+                None => ok = false,
+            }
+        }
+        let k = if has_k {
+            self.sample_count(op, &args[names.len()], scope)
+        } else {
+            Some(1)
+        };
+        if !ok {
+            return None;
+        }
+        let k = k?;
+        let at_step0 = matches!(self.ctx, Ctx::EnvInit | Ctx::SysInit);
+        if in_next && at_step0 {
+            self.err(span, "`next` cannot be used in an `init` clause");
+            return None;
+        }
+        let value = match op.memory(k) {
+            None => xs[0].clone(),
+            // In `init` clauses (and in a define checked on its own) the operator is read at
+            // step 0, where the memory has its initial value: no variable is needed.
+            Some((domain, init)) if at_step0 || self.ctx == Ctx::Free => {
+                let m = match domain {
+                    Domain::Bool => Expr::Bool(init != 0),
+                    _ => Expr::Int(init),
+                };
+                op_value(op, k, &m, &xs)
+            }
+            Some((domain, init)) => {
+                let var = self.memory_var(op, k, &xs, domain, init, span);
+                op_value(op, k, &Expr::Var { var, next: false }, &xs)
+            }
+        };
+        if in_next {
+            return Some((self.shift_next(&value, span), Ty::Bool));
+        }
+        Some((value, Ty::Bool))
+    }
+
+    /// The sample count `k` of a bounded operator: a constant integer in `1..=65536`.
+    fn sample_count(&mut self, op: PastOp, a: &ast::Expr, scope: &Scope) -> Option<i64> {
+        let at = self.written_at(a, scope);
+        // Checked as a constant: a variable here is "not a constant", whatever the clause.
+        let saved = self.ctx;
+        self.ctx = Ctx::Free;
+        let r = self.expr(a, false, scope);
+        self.ctx = saved;
+        let (x, t) = r?;
+        let what = format!("the sample count `k` of `{}`", op.signature());
+        if t != Ty::Int || !is_constant(&x) {
+            self.err(
+                at,
+                format!(
+                    "{what} must be a constant integer (a literal, a `const` or a `for` value)"
+                ),
+            );
+            return None;
+        }
+        match x.try_eval(&[], &[]) {
+            Some(k) if (1..=MAX_SAMPLES).contains(&k) => Some(k),
+            Some(_) if self.placeholders => Some(1),
+            Some(k) => {
+                self.err(
+                    at,
+                    format!("{what} must be between 1 and {MAX_SAMPLES}, found {k}"),
+                );
+                None
+            }
+            None => {
+                self.err(at, "constant overflows");
+                None
+            }
+        }
+    }
+
+    /// Where an argument was written: for a define parameter, at the define's call.
+    fn written_at(&self, a: &ast::Expr, scope: &Scope) -> Span {
+        match &a.kind {
+            ExprKind::Path(p) if p.len() == 1 => match scope.get(&p[0].name) {
+                Some(b) if b.span.is_known() => b.span,
+                _ => a.span,
+            },
+            _ => a.span,
+        }
+    }
+
+    /// The memory variable of an operator occurrence, created with its two defining sys
+    /// clauses on first use; equal occurrences (same operator, `k` and checked arguments)
+    /// share it.
+    fn memory_var(
+        &mut self,
+        op: PastOp,
+        k: i64,
+        xs: &[Expr],
+        domain: Domain,
+        init: i64,
+        span: Span,
+    ) -> usize {
+        let key = format!("{op:?} {k} {xs:?}");
+        if let Some(&var) = self.op_cache.get(&key) {
+            return var;
+        }
+        let var = self.vars.len();
+        let name = format!("__{}{}", op.name(), self.next_op);
+        self.next_op += 1;
+        self.vars.push(core::Var {
+            name: name.clone(),
+            owner: Owner::Sys,
+            domain: domain.clone(),
+            hidden: true,
+            span,
+        });
+        let m = Expr::Var { var, next: false };
+        let m_next = Expr::Var { var, next: true };
+        let update = op_update(op, k, &m, xs);
+        let (init_e, step_e) = match domain {
+            Domain::Bool => (
+                if init != 0 { m.clone() } else { not(m.clone()) },
+                Expr::Iff(Box::new(m_next), Box::new(update.clone())),
+            ),
+            _ => (
+                cmp(CmpOp::Eq, &m, init),
+                Expr::Cmp(CmpOp::Eq, Box::new(m_next), Box::new(update.clone())),
+            ),
+        };
+        let mut what = op.name().to_string();
+        if span.is_known() {
+            what += &format!(" at line {}", span.line);
+        }
+        what += &format!(" ({name}");
+        if op.params().1 {
+            what += &format!(", k = {k}");
+        }
+        for (kind, expr, part) in [
+            (ClauseKind::SysInit, init_e, "init"),
+            (ClauseKind::SysSafety, step_e, "step"),
+        ] {
+            self.clauses.push(core::Clause {
+                kind,
+                label: Some(format!("{what}, {part})")),
+                span,
+                expr,
+                generated: true,
+            });
+        }
+        self.memory.insert(var, update);
+        self.op_cache.insert(key, var);
+        var
+    }
+
+    /// `e` (which has no `next`) one step later. Every variable goes under `next`, except an
+    /// operator's memory in an assumption: an assumption cannot read the system's next move,
+    /// so `next(m)` becomes the expression it is defined to equal (over current values).
+    /// Uses of `next` that the clause does not allow are reported at `at`.
+    fn shift_next(&mut self, e: &Expr, at: Span) -> Expr {
+        let mut plain = Vec::new();
+        e.visit_vars(&mut |v, _| {
+            if !plain.contains(&v) {
+                plain.push(v);
+            }
+        });
+        for v in plain {
+            if !self.memory.contains_key(&v) {
+                self.use_var(v, true, at);
+            }
+        }
+        let inline = self.ctx == Ctx::EnvSafety;
+        let memory = &self.memory;
+        e.map_vars(&|v, _| match memory.get(&v) {
+            Some(update) if inline => update.clone(),
+            _ => Expr::Var { var: v, next: true },
+        })
+    }
+}
+
 fn quiet_const(e: &ast::Expr, consts: &HashMap<String, (ConstVal, Span)>) -> Option<ConstVal> {
     let mut sink = Vec::new();
     match &e.kind {
@@ -1560,20 +2032,6 @@ fn is_constant(e: &Expr) -> bool {
     let mut has_var = false;
     e.visit_vars(&mut |_, _| has_var = true);
     !has_var
-}
-
-impl Expr {
-    /// `self` with every variable moved one step later (no `next` inside).
-    fn shifted_ok(&self) -> Expr {
-        self.map_vars(&|v, _| Expr::Var { var: v, next: true })
-    }
-    /// `self` with every `next(v)` turned back into `v`.
-    fn unshifted(&self) -> Expr {
-        self.map_vars(&|v, _| Expr::Var {
-            var: v,
-            next: false,
-        })
-    }
 }
 
 #[cfg(test)]

@@ -239,6 +239,43 @@ impl Expr {
         }
     }
 
+    /// Like [`Expr::eval`], but `None` where integer arithmetic leaves the `i64` range
+    /// (for constant expressions written by users, which must not overflow silently).
+    pub fn try_eval(&self, cur: &[i64], nxt: &[i64]) -> Option<i64> {
+        let b = |e: &Expr| e.try_eval(cur, nxt).map(|v| v != 0);
+        Some(match self {
+            Expr::Bool(_) | Expr::Int(_) | Expr::Var { .. } => self.eval(cur, nxt),
+            Expr::Not(e) => !b(e)? as i64,
+            Expr::And(es) => {
+                let mut all = true;
+                for e in es {
+                    all &= b(e)?;
+                }
+                all as i64
+            }
+            Expr::Or(es) => {
+                let mut any = false;
+                for e in es {
+                    any |= b(e)?;
+                }
+                any as i64
+            }
+            Expr::Implies(x, y) => (!b(x)? || b(y)?) as i64,
+            Expr::Iff(x, y) => (b(x)? == b(y)?) as i64,
+            Expr::Xor(x, y) => (b(x)? != b(y)?) as i64,
+            Expr::Cmp(op, x, y) => op.apply(x.try_eval(cur, nxt)?, y.try_eval(cur, nxt)?) as i64,
+            Expr::Add(x, y) => x.try_eval(cur, nxt)?.checked_add(y.try_eval(cur, nxt)?)?,
+            Expr::Sub(x, y) => x.try_eval(cur, nxt)?.checked_sub(y.try_eval(cur, nxt)?)?,
+            Expr::Ite(c, x, y) => {
+                if b(c)? {
+                    x.try_eval(cur, nxt)?
+                } else {
+                    y.try_eval(cur, nxt)?
+                }
+            }
+        })
+    }
+
     /// Evaluates a boolean expression.
     pub fn holds(&self, cur: &[i64], nxt: &[i64]) -> bool {
         self.eval(cur, nxt) != 0
