@@ -1,0 +1,555 @@
+//! The `gr1!` macro: tokens in, Rust out.
+//!
+//! [`expand`] takes the macro's input, either the spec itself or `file = "path"` (relative to
+//! `CARGO_MANIFEST_DIR`; the output then holds an `include_str!` of the file so cargo
+//! rebuilds when it changes), and runs parse -> check -> solve -> extract -> emit
+//! ([`crate::emit`]). Every error becomes a `compile_error!` at its span, all of them in one
+//! expansion; machines that did not synthesize still get their `Inputs`/`Outputs` types and a
+//! stub machine, so the user's code shows no knock-on errors.
+//!
+//! Successful expansions are cached, keyed by a hash of the normalized input (its token text,
+//! or the file's text and path) and this crate's version: in memory for the life of the
+//! compiler process, and on disk under cargo's target directory (`<target>/uas-spec-cache/`,
+//! found from `CARGO_TARGET_DIR` or as the nearest `target/` with a `CACHEDIR.TAG` above
+//! `CARGO_MANIFEST_DIR`). Setting `UAS_SPEC_NO_CACHE=1` turns both off. Nothing is ever
+//! written into the source tree.
+
+use crate::ast;
+use crate::check;
+use crate::core::Spec;
+use crate::diag::{Diagnostic, Span as DiagSpan};
+use crate::emit::{self, Body, ExplicitTable, Interface, MachineCode, SymbolicCode};
+use crate::strategy::{Explicit, ExtractError, Symbolic};
+use proc_macro2::{Delimiter, Group, Literal, Span, TokenStream, TokenTree};
+use quote::quote;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+use std::sync::{Mutex, OnceLock};
+
+/// The environment variable that turns the synthesis cache off (any value but `0` or empty).
+pub const NO_CACHE_VAR: &str = "UAS_SPEC_NO_CACHE";
+
+/// Strategies with more states than this (after minimization) are emitted symbolically,
+/// unless `#[gr1(strategy = "explicit")]` says otherwise.
+pub const EXPLICIT_STATE_LIMIT: usize = 4096;
+
+/// Explicit strategies whose successor table (states times input valuations) is larger than
+/// this are emitted symbolically, unless `#[gr1(strategy = "explicit")]` says otherwise.
+pub const EXPLICIT_ENTRY_LIMIT: usize = 1 << 16;
+
+/// The most states and transitions `#[gr1(strategy = "explicit")]` may produce.
+pub const FORCED_EXPLICIT_LIMIT: usize = 1 << 20;
+
+/// Where expansion looks for its inputs and keeps its cache.
+#[derive(Clone, Debug, Default)]
+pub struct ExpandOptions {
+    /// The directory `file = ".."` paths are relative to (`CARGO_MANIFEST_DIR`).
+    pub manifest_dir: Option<PathBuf>,
+    /// The on-disk cache directory, if any.
+    pub cache_dir: Option<PathBuf>,
+    /// Whether to use the in-process memo.
+    pub memo: bool,
+}
+
+impl ExpandOptions {
+    /// The options of a macro invocation, from cargo's environment variables.
+    pub fn from_env() -> ExpandOptions {
+        let manifest_dir = std::env::var_os("CARGO_MANIFEST_DIR").map(PathBuf::from);
+        let off = std::env::var(NO_CACHE_VAR).is_ok_and(|v| !v.is_empty() && v != "0");
+        let cache_dir = if off {
+            None
+        } else {
+            target_dir(manifest_dir.as_deref()).map(|t| t.join("uas-spec-cache"))
+        };
+        ExpandOptions {
+            manifest_dir,
+            cache_dir,
+            memo: !off,
+        }
+    }
+}
+
+/// Cargo's target directory: `CARGO_TARGET_DIR`, or the nearest `target/` holding cargo's
+/// `CACHEDIR.TAG` in `manifest_dir` or above it.
+pub fn target_dir(manifest_dir: Option<&Path>) -> Option<PathBuf> {
+    if let Some(t) = std::env::var_os("CARGO_TARGET_DIR") {
+        let t = PathBuf::from(t);
+        if t.is_absolute() {
+            return Some(t);
+        }
+        return std::env::current_dir().ok().map(|d| d.join(t));
+    }
+    let mut dir = manifest_dir?;
+    loop {
+        let t = dir.join("target");
+        if t.join("CACHEDIR.TAG").is_file() {
+            return Some(t);
+        }
+        dir = dir.parent()?;
+    }
+}
+
+/// Where an expansion came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CacheUse {
+    /// The in-process memo.
+    Memo,
+    /// The on-disk cache.
+    Disk,
+    /// Synthesized now (and stored in the caches in use).
+    Synthesized,
+    /// Not cacheable: the input has errors.
+    Failed,
+}
+
+/// The result of expanding one invocation.
+#[derive(Clone, Debug)]
+pub struct Expansion {
+    /// The generated code (with `compile_error!`s if the input has errors).
+    pub tokens: TokenStream,
+    /// Where it came from.
+    pub cache: CacheUse,
+}
+
+/// The macro entry point: expands with the options of [`ExpandOptions::from_env`].
+pub fn expand(input: TokenStream) -> TokenStream {
+    expand_with(input, &ExpandOptions::from_env()).tokens
+}
+
+/// Expands one invocation with explicit options.
+pub fn expand_with(input: TokenStream, opts: &ExpandOptions) -> Expansion {
+    let src = match Source::read(input, opts) {
+        Ok(s) => s,
+        Err(tokens) => {
+            return Expansion {
+                tokens,
+                cache: CacheUse::Failed,
+            }
+        }
+    };
+    let key = cache_key(&src.key);
+    let hex = format!("{key:032x}");
+    if opts.memo {
+        if let Some(text) = memo().lock().ok().and_then(|m| m.get(&key).cloned()) {
+            if let Ok(tokens) = TokenStream::from_str(&text) {
+                return Expansion {
+                    tokens,
+                    cache: CacheUse::Memo,
+                };
+            }
+        }
+    }
+    let disk_path = opts.cache_dir.as_ref().map(|d| d.join(format!("{hex}.rs")));
+    if let Some(p) = &disk_path {
+        if let Ok(text) = std::fs::read_to_string(p) {
+            if let Ok(tokens) = TokenStream::from_str(&text) {
+                if opts.memo {
+                    if let Ok(mut m) = memo().lock() {
+                        m.insert(key, text);
+                    }
+                }
+                return Expansion {
+                    tokens,
+                    cache: CacheUse::Disk,
+                };
+            }
+        }
+    }
+    let (tokens, ok) = src.synthesize();
+    if !ok {
+        return Expansion {
+            tokens,
+            cache: CacheUse::Failed,
+        };
+    }
+    let text = tokens.to_string();
+    if opts.memo {
+        if let Ok(mut m) = memo().lock() {
+            m.insert(key, text.clone());
+        }
+    }
+    if let (Some(dir), Some(p)) = (&opts.cache_dir, &disk_path) {
+        // Best effort: a cache that cannot be written is only slower.
+        if std::fs::create_dir_all(dir).is_ok() {
+            let tmp = dir.join(format!("{hex}.{}.tmp", std::process::id()));
+            if std::fs::write(&tmp, &text).is_ok() && std::fs::rename(&tmp, p).is_err() {
+                let _ = std::fs::remove_file(&tmp);
+            }
+        }
+    }
+    Expansion {
+        tokens,
+        cache: CacheUse::Synthesized,
+    }
+}
+
+fn memo() -> &'static Mutex<HashMap<u128, String>> {
+    static MEMO: OnceLock<Mutex<HashMap<u128, String>>> = OnceLock::new();
+    MEMO.get_or_init(|| Mutex::new(HashMap::new()))
+}
+
+/// The cache key of a normalized input: a 128-bit FNV-1a hash of the crate version and the
+/// text.
+pub fn cache_key(text: &str) -> u128 {
+    const PRIME: u128 = 0x0000000001000000000000000000013B;
+    let mut h: u128 = 0x6c62272e07bb014262b821756295c58d;
+    for b in env!("CARGO_PKG_VERSION")
+        .bytes()
+        .chain([0u8])
+        .chain(text.bytes())
+    {
+        h ^= b as u128;
+        h = h.wrapping_mul(PRIME);
+    }
+    h
+}
+
+/// The spec of one invocation.
+struct Source {
+    /// The normalized text the cache key hashes.
+    key: String,
+    /// The file, for `file = ".."`: its absolute path, text and the literal's span.
+    file: Option<(PathBuf, String, Span)>,
+    /// The inline tokens.
+    tokens: TokenStream,
+}
+
+impl Source {
+    fn read(input: TokenStream, opts: &ExpandOptions) -> Result<Source, TokenStream> {
+        let input = flatten(input);
+        let toks: Vec<TokenTree> = input.clone().into_iter().collect();
+        let is_file_form = matches!(
+            toks.as_slice(),
+            [TokenTree::Ident(i), TokenTree::Punct(p), TokenTree::Literal(_), ..]
+                if i == "file" && p.as_char() == '='
+        );
+        if !is_file_form {
+            return Ok(Source {
+                key: format!("tokens\n{input}"),
+                file: None,
+                tokens: input,
+            });
+        }
+        let TokenTree::Literal(lit) = &toks[2] else {
+            return Err(TokenStream::new());
+        };
+        let span = lit.span();
+        let extra = toks[3..]
+            .iter()
+            .any(|t| !matches!(t, TokenTree::Punct(p) if p.as_char() == ','))
+            || toks.len() > 4;
+        if extra {
+            return Err(emit::compile_error_at(
+                toks[3].span(),
+                "expected only `file = \"path\"`",
+            ));
+        }
+        let Some(rel) = string_literal(lit) else {
+            return Err(emit::compile_error_at(
+                span,
+                "expected a string literal: `file = \"path/to/spec.gr1\"`",
+            ));
+        };
+        let path = match &opts.manifest_dir {
+            Some(d) => d.join(&rel),
+            None => PathBuf::from(&rel),
+        };
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) => {
+                return Err(emit::compile_error_at(
+                    span,
+                    &format!("cannot read `{}`: {e}", path.display()),
+                ))
+            }
+        };
+        Ok(Source {
+            key: format!("file\n{}\n{text}", path.display()),
+            file: Some((path, text, span)),
+            tokens: TokenStream::new(),
+        })
+    }
+
+    /// Runs the pipeline; `true` if there was no error.
+    fn synthesize(&self) -> (TokenStream, bool) {
+        let parsed = match &self.file {
+            Some((_, text, _)) => crate::parse::parse_str(text),
+            None => crate::parse::parse_tokens(self.tokens.clone()),
+        };
+        let (mut diags, machines) = match parsed {
+            Err(d) => (d.0, Vec::new()),
+            Ok(file) => pipeline(&file),
+        };
+        if let Some((path, text, span)) = &self.file {
+            // Tokens of a file have no place in the user's code: point at the path literal
+            // and say where in the file.
+            let shown = path.display().to_string();
+            for d in &mut diags {
+                if d.is_error() {
+                    let msg = d.render(&shown, text);
+                    *d = Diagnostic::error(DiagSpan::from_pm(*span), msg.trim_end().to_string());
+                }
+            }
+        }
+        let ok = !diags.iter().any(|d| d.is_error());
+        let mut out = emit::compile_errors(&diags);
+        if let Some((path, _, _)) = &self.file {
+            let p = Literal::string(&path.display().to_string());
+            out.extend(quote!(
+                const _: &str = ::core::include_str!(#p);
+            ));
+        }
+        for m in &machines {
+            out.extend(emit::generate(m));
+        }
+        (out, ok)
+    }
+}
+
+/// Checks and synthesizes every machine of a parsed input: the diagnostics, and the code
+/// model of every machine whose interface is usable.
+pub fn pipeline(file: &ast::File) -> (Vec<Diagnostic>, Vec<MachineCode>) {
+    let mut diags = Vec::new();
+    let mut machines = Vec::new();
+    match check::check_file(file) {
+        Err(d) => {
+            diags.extend(d.0);
+            for m in &file.machines {
+                let iface = Interface::from_ast(m, &file.consts);
+                if iface.problems(m.span).is_empty() {
+                    machines.push(MachineCode {
+                        interface: iface,
+                        body: Body::Stub,
+                        exports: Vec::new(),
+                    });
+                }
+            }
+        }
+        Ok(checked) => {
+            for spec in &checked.specs {
+                let public = file
+                    .machines
+                    .iter()
+                    .find(|m| m.name.name == spec.name)
+                    .is_some_and(|m| m.public);
+                if let Some(m) = machine(spec, public, &mut diags) {
+                    machines.push(m);
+                }
+            }
+        }
+    }
+    let mut modules: HashMap<String, DiagSpan> = HashMap::new();
+    for m in &machines {
+        let span = file
+            .machines
+            .iter()
+            .find(|a| a.name.name == m.interface.name)
+            .map_or_else(DiagSpan::call_site, |a| a.name.span);
+        if let Some(prev) = modules.insert(m.interface.module.clone(), span) {
+            diags.push(
+                Diagnostic::error(
+                    span,
+                    format!(
+                        "machine `{}` would generate module `{}`, which another machine generates",
+                        m.interface.name, m.interface.module
+                    ),
+                )
+                .with_note("the other machine", Some(prev)),
+            );
+        }
+    }
+    (diags, machines)
+}
+
+/// The code model of one checked machine (`None` if its names cannot be Rust).
+fn machine(spec: &Spec, public: bool, diags: &mut Vec<Diagnostic>) -> Option<MachineCode> {
+    let iface = Interface::from_spec(spec, public);
+    let problems = iface.problems(spec.span);
+    if !problems.is_empty() {
+        diags.extend(problems);
+        return None;
+    }
+    let exports = spec
+        .attrs
+        .export
+        .iter()
+        .filter_map(|e| match e.as_str() {
+            "slugs" => Some(("SLUGS".to_string(), crate::slugs::export(spec))),
+            "gr1" => Some(("GR1".to_string(), crate::print::to_gr1(spec))),
+            _ => None,
+        })
+        .collect();
+    let mut code = MachineCode {
+        interface: iface,
+        body: Body::Stub,
+        exports,
+    };
+    let fail = |diags: &mut Vec<Diagnostic>, msg: String| {
+        diags.push(Diagnostic::error(
+            spec.span,
+            format!("cannot synthesize `{}`: {msg}", spec.name),
+        ));
+    };
+    let (game, sol) = match crate::solve_spec(spec) {
+        Ok(x) => x,
+        Err(e) => {
+            fail(diags, e.to_string());
+            return Some(code);
+        }
+    };
+    if !sol.realizable {
+        let (errors, core) = unrealizable(spec);
+        if spec.attrs.expect_realizable == Some(false) {
+            code.body = Body::Unrealizable(core);
+        } else {
+            diags.extend(errors);
+        }
+        return Some(code);
+    }
+    if spec.attrs.expect_realizable == Some(false) {
+        diags.push(Diagnostic::error(
+            spec.span,
+            format!(
+                "specification `{}` is realizable, but `#[gr1(expect = \"unrealizable\")]` says it is not",
+                spec.name
+            ),
+        ));
+    }
+    let sym = match Symbolic::new(&game, &sol, spec.init) {
+        Ok(s) => s,
+        Err(e) => {
+            fail(diags, e.to_string());
+            return Some(code);
+        }
+    };
+    match strategy_body(spec, &sym, &code.interface) {
+        Ok(b) => code.body = b,
+        Err(m) => fail(diags, m),
+    }
+    Some(code)
+}
+
+/// The explicit tables when they are small enough (or asked for), else the symbolic table.
+fn strategy_body(spec: &Spec, sym: &Symbolic<'_>, iface: &Interface) -> Result<Body, String> {
+    let forced = spec.attrs.strategy.as_deref();
+    if forced != Some("symbolic") {
+        let explicit = forced == Some("explicit");
+        let limit = if explicit {
+            FORCED_EXPLICIT_LIMIT
+        } else {
+            EXPLICIT_STATE_LIMIT * 4
+        };
+        let inputs = iface.input_count();
+        let extracted = if inputs > limit as u64 {
+            Err(ExtractError::TooLarge { limit })
+        } else {
+            Explicit::extract(spec, sym, limit)
+        };
+        match extracted {
+            Ok(e) => {
+                let m = e.minimize();
+                let entries = m.states.len().saturating_mul(inputs as usize);
+                if explicit
+                    || (m.states.len() <= EXPLICIT_STATE_LIMIT && entries <= EXPLICIT_ENTRY_LIMIT)
+                {
+                    return ExplicitTable::build(spec, &m, iface).map(Body::Explicit);
+                }
+            }
+            Err(ExtractError::TooLarge { .. }) if !explicit => {}
+            Err(e) => return Err(e.to_string()),
+        }
+    }
+    SymbolicCode::build(spec, sym).map(|s| Body::Symbolic(Box::new(s)))
+}
+
+/// The errors for an unrealizable spec, and the names of its core's clauses.
+fn unrealizable(spec: &Spec) -> (Vec<Diagnostic>, Vec<String>) {
+    let d = Diagnostic::error(
+        spec.span,
+        format!("specification `{}` is unrealizable", spec.name),
+    )
+    .with_note(
+        "no controller meets every guarantee against every environment allowed by the assumptions",
+        None,
+    );
+    (vec![d], Vec::new())
+}
+
+/// The stream with every invisible group (`Delimiter::None`, which `macro_rules!` puts around
+/// a substituted fragment) replaced by its contents.
+fn flatten(input: TokenStream) -> TokenStream {
+    input
+        .into_iter()
+        .flat_map(|t| match t {
+            TokenTree::Group(g) if g.delimiter() == Delimiter::None => {
+                flatten(g.stream()).into_iter().collect::<Vec<_>>()
+            }
+            TokenTree::Group(g) => {
+                let mut n = Group::new(g.delimiter(), flatten(g.stream()));
+                n.set_span(g.span());
+                vec![TokenTree::Group(n)]
+            }
+            t => vec![t],
+        })
+        .collect()
+}
+
+/// The contents of a string literal token (`"..."` with the common escapes, or `r"..."`).
+fn string_literal(lit: &Literal) -> Option<String> {
+    let s = lit.to_string();
+    if let Some(raw) = s.strip_prefix('r') {
+        let hashes = raw.len() - raw.trim_start_matches('#').len();
+        let inner = raw.get(hashes..raw.len().checked_sub(hashes)?)?;
+        return inner
+            .strip_prefix('"')
+            .and_then(|i| i.strip_suffix('"'))
+            .map(str::to_string);
+    }
+    let inner = s.strip_prefix('"')?.strip_suffix('"')?;
+    let mut out = String::new();
+    let mut chars = inner.chars();
+    while let Some(c) = chars.next() {
+        if c != '\\' {
+            out.push(c);
+            continue;
+        }
+        match chars.next()? {
+            'n' => out.push('\n'),
+            't' => out.push('\t'),
+            'r' => out.push('\r'),
+            '0' => out.push('\0'),
+            '\\' => out.push('\\'),
+            '"' => out.push('"'),
+            '\'' => out.push('\''),
+            _ => return None,
+        }
+    }
+    Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn string_literals() {
+        let lit = |s: &str| match TokenStream::from_str(s).unwrap().into_iter().next() {
+            Some(TokenTree::Literal(l)) => l,
+            _ => panic!("not a literal"),
+        };
+        assert_eq!(
+            string_literal(&lit(r#""a/b.gr1""#)).as_deref(),
+            Some("a/b.gr1")
+        );
+        assert_eq!(string_literal(&lit(r#""a\\b""#)).as_deref(), Some("a\\b"));
+        assert_eq!(string_literal(&lit(r##"r#"x"#"##)).as_deref(), Some("x"));
+        assert_eq!(string_literal(&lit("5")), None);
+    }
+
+    #[test]
+    fn keys_differ() {
+        assert_ne!(cache_key("a"), cache_key("b"));
+        assert_eq!(cache_key("a"), cache_key("a"));
+    }
+}
