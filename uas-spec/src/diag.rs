@@ -147,7 +147,7 @@ impl Diagnostic {
         for (note, span) in &self.notes {
             match span {
                 Some(s) if s.is_known() => render_at(&mut out, file, source, *s, "note", note),
-                _ => out.push_str(&format!("  = note: {note}\n")),
+                _ => out.push_str(&format!("  = note: {}\n", note.replace('\n', "\n    "))),
             }
         }
         out

@@ -714,79 +714,169 @@ pub fn encode_with_order(
     order: &[VarId],
     opts: &EncodeOptions,
 ) -> Result<Game, EncodeError> {
-    let enc = encoder(spec, order, opts)?;
-    let nv = enc.vars.num_vars() as usize;
-    let mut masks = [
-        vec![false; nv],
-        vec![false; nv],
-        vec![false; nv],
-        vec![false; nv],
-    ];
-    for (v, var) in spec.vars.iter().enumerate() {
-        for &slot in &enc.var_bits[v] {
-            let env = var.owner == Owner::Env;
-            masks[if env { 0 } else { 1 }][2 * slot + 1] = true;
-            masks[if env { 2 } else { 3 }][2 * slot] = true;
-        }
-    }
-    let [env_primed, sys_primed, env_unprimed, sys_unprimed] = masks;
+    ClauseBdds::with_order(spec, order, opts)?.game(spec, |_| true)
+}
 
-    let mut env_init = enc.vars.mk_true();
-    let mut sys_init = enc.vars.mk_true();
-    let mut env_safety = Vec::new();
-    let mut sys_safety = Vec::new();
-    let mut env_justice = Vec::new();
-    let mut sys_justice = Vec::new();
-    for c in &spec.clauses {
-        let b = enc.bool(&c.expr, &c.display_name())?;
-        match c.kind {
-            ClauseKind::EnvInit => env_init = enc.check(env_init.and(&b))?,
-            ClauseKind::SysInit => sys_init = enc.check(sys_init.and(&b))?,
-            ClauseKind::EnvSafety => env_safety.push(b.clone()),
-            ClauseKind::SysSafety => sys_safety.push(b.clone()),
-            ClauseKind::EnvJustice => env_justice.push(b.clone()),
-            ClauseKind::SysJustice => sys_justice.push(b.clone()),
+/// Every clause of a spec encoded once under one variable order. The game of any subset of
+/// the clauses is assembled from it without encoding again (the core finder in
+/// [`crate::explain`] checks many subsets), and all those games share one BDD variable set.
+#[derive(Clone, Debug)]
+pub struct ClauseBdds {
+    vars: BddVariableSet,
+    var_bits: Vec<Vec<usize>>,
+    offsets: Vec<i64>,
+    order: Vec<VarId>,
+    masks: [Vec<bool>; 4],
+    /// One BDD per clause of [`Spec::clauses`], in the same order.
+    pub clauses: Vec<Bdd>,
+    /// Domain constraints: env and sys initial (unprimed), env and sys transition (primed).
+    domains: [Vec<Bdd>; 4],
+    cluster_size: usize,
+    node_limit: usize,
+}
+
+impl ClauseBdds {
+    /// Encodes every clause of `spec`, choosing the order as [`encode`] does.
+    pub fn new(spec: &Spec, opts: &EncodeOptions) -> Result<ClauseBdds, EncodeError> {
+        let order = match opts.order {
+            OrderChoice::Auto => encode(spec, opts)?.order,
+            _ => {
+                let supports = clause_supports(spec);
+                match opts.order {
+                    OrderChoice::Declaration => order_declaration(spec),
+                    OrderChoice::FirstUse => order_first_use(spec, &supports),
+                    _ => order_force(spec, &supports, &order_first_use(spec, &supports)),
+                }
+            }
+        };
+        ClauseBdds::with_order(spec, &order, opts)
+    }
+
+    /// Encodes every clause of `spec` under `order`.
+    pub fn with_order(
+        spec: &Spec,
+        order: &[VarId],
+        opts: &EncodeOptions,
+    ) -> Result<ClauseBdds, EncodeError> {
+        let enc = encoder(spec, order, opts)?;
+        let nv = enc.vars.num_vars() as usize;
+        let mut masks = [
+            vec![false; nv],
+            vec![false; nv],
+            vec![false; nv],
+            vec![false; nv],
+        ];
+        for (v, var) in spec.vars.iter().enumerate() {
+            for &slot in &enc.var_bits[v] {
+                let env = var.owner == Owner::Env;
+                masks[if env { 0 } else { 1 }][2 * slot + 1] = true;
+                masks[if env { 2 } else { 3 }][2 * slot] = true;
+            }
         }
-    }
-    for (v, var) in spec.vars.iter().enumerate() {
-        let cur = enc.domain(v, false);
-        if cur.is_true() {
-            continue;
+        let mut clauses = Vec::with_capacity(spec.clauses.len());
+        for c in &spec.clauses {
+            clauses.push(enc.bool(&c.expr, &c.display_name())?);
         }
-        let nxt = enc.domain(v, true);
-        if var.owner == Owner::Env {
-            env_init = env_init.and(&cur);
-            env_safety.push(nxt);
-        } else {
-            sys_init = sys_init.and(&cur);
-            sys_safety.push(nxt);
+        let mut domains: [Vec<Bdd>; 4] = Default::default();
+        for (v, var) in spec.vars.iter().enumerate() {
+            let cur = enc.domain(v, false);
+            if cur.is_true() {
+                continue;
+            }
+            let nxt = enc.domain(v, true);
+            let env = var.owner == Owner::Env;
+            domains[if env { 0 } else { 1 }].push(cur);
+            domains[if env { 2 } else { 3 }].push(nxt);
         }
+        Ok(ClauseBdds {
+            var_bits: enc.var_bits,
+            offsets: enc.offsets,
+            vars: enc.vars,
+            order: order.to_vec(),
+            masks,
+            clauses,
+            domains,
+            cluster_size: opts.cluster_size,
+            node_limit: opts.node_limit,
+        })
     }
-    if env_justice.is_empty() {
-        env_justice.push(enc.vars.mk_true());
+
+    /// The conjunction of the domain constraints of `owner`'s variables, current or next.
+    pub fn domain(&self, owner: Owner, primed: bool) -> Bdd {
+        let k = (owner == Owner::Sys) as usize + 2 * primed as usize;
+        let mut r = self.vars.mk_true();
+        for d in &self.domains[k] {
+            r = r.and(d);
+        }
+        r
     }
-    if sys_justice.is_empty() {
-        sys_justice.push(enc.vars.mk_true());
+
+    /// The game of the clauses `i` with `keep(i)` (domain constraints are always kept).
+    pub fn game(&self, spec: &Spec, keep: impl Fn(usize) -> bool) -> Result<Game, EncodeError> {
+        let limit = self.node_limit;
+        let check = |b: Bdd| -> Result<Bdd, EncodeError> {
+            if b.size() > limit {
+                Err(EncodeError::NodeLimit(NodeLimitExceeded { limit }))
+            } else {
+                Ok(b)
+            }
+        };
+        let mut env_init = self.vars.mk_true();
+        let mut sys_init = self.vars.mk_true();
+        let mut env_safety = Vec::new();
+        let mut sys_safety = Vec::new();
+        let mut env_justice = Vec::new();
+        let mut sys_justice = Vec::new();
+        for (i, c) in spec.clauses.iter().enumerate() {
+            if !keep(i) {
+                continue;
+            }
+            let b = &self.clauses[i];
+            match c.kind {
+                ClauseKind::EnvInit => env_init = check(env_init.and(b))?,
+                ClauseKind::SysInit => sys_init = check(sys_init.and(b))?,
+                ClauseKind::EnvSafety => env_safety.push(b.clone()),
+                ClauseKind::SysSafety => sys_safety.push(b.clone()),
+                ClauseKind::EnvJustice => env_justice.push(b.clone()),
+                ClauseKind::SysJustice => sys_justice.push(b.clone()),
+            }
+        }
+        let [env_dom, sys_dom, env_dom_next, sys_dom_next] = &self.domains;
+        for d in env_dom {
+            env_init = env_init.and(d);
+        }
+        for d in sys_dom {
+            sys_init = sys_init.and(d);
+        }
+        env_safety.extend(env_dom_next.iter().cloned());
+        sys_safety.extend(sys_dom_next.iter().cloned());
+        if env_justice.is_empty() {
+            env_justice.push(self.vars.mk_true());
+        }
+        if sys_justice.is_empty() {
+            sys_justice.push(self.vars.mk_true());
+        }
+        let [env_primed, sys_primed, env_unprimed, sys_unprimed] = self.masks.clone();
+        let env_trans = partition(env_safety, &env_primed, self.cluster_size, limit)?;
+        let sys_trans = partition(sys_safety, &sys_primed, self.cluster_size, limit)?;
+        Ok(Game {
+            vars: self.vars.clone(),
+            var_bits: self.var_bits.clone(),
+            offsets: self.offsets.clone(),
+            order: self.order.clone(),
+            env_primed,
+            sys_primed,
+            env_unprimed,
+            sys_unprimed,
+            env_init,
+            sys_init,
+            env_trans,
+            sys_trans,
+            env_justice,
+            sys_justice,
+            node_limit: limit,
+        })
     }
-    let env_trans = partition(env_safety, &env_primed, opts.cluster_size, opts.node_limit)?;
-    let sys_trans = partition(sys_safety, &sys_primed, opts.cluster_size, opts.node_limit)?;
-    Ok(Game {
-        vars: enc.vars,
-        var_bits: enc.var_bits,
-        offsets: enc.offsets,
-        order: order.to_vec(),
-        env_primed,
-        sys_primed,
-        env_unprimed,
-        sys_unprimed,
-        env_init,
-        sys_init,
-        env_trans,
-        sys_trans,
-        env_justice,
-        sys_justice,
-        node_limit: opts.node_limit,
-    })
 }
 
 /// Orders the clauses greedily so that quantifiable variables retire early, groups

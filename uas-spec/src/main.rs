@@ -11,6 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use uas_spec::core::{InitSemantics, Owner, Spec};
 use uas_spec::encode::{self, EncodeOptions, Game, OrderChoice};
+use uas_spec::explain::{self, ExplainOptions};
 use uas_spec::load::{self, Format};
 use uas_spec::solve::{Progress, Solution, SolveOptions, Solver};
 use uas_spec::strategy::{Explicit, Symbolic};
@@ -88,8 +89,18 @@ struct Common {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Decide realizability and print statistics.
+    /// Decide realizability and print statistics; for an unrealizable spec, the minimal set
+    /// of conflicting guarantees and a play in which the environment wins.
     Check {
+        #[command(flatten)]
+        common: Common,
+        /// Do not search for the unrealizable core.
+        #[arg(long)]
+        no_core: bool,
+    },
+    /// The long form: the core and the play, or the assumptions a realizable spec needs,
+    /// plus the sanity checks (initial conditions, deadlocks, vacuity, well-separation).
+    Explain {
         #[command(flatten)]
         common: Common,
     },
@@ -204,7 +215,8 @@ fn main() -> ExitCode {
 fn real_main() -> u8 {
     let cli = Cli::parse();
     let r = match cli.cmd {
-        Cmd::Check { common } => cmd_check(&common),
+        Cmd::Check { common, no_core } => cmd_check(&common, !no_core),
+        Cmd::Explain { common } => cmd_explain(&common),
         Cmd::Synth {
             common,
             strategy_json,
@@ -255,6 +267,10 @@ fn generate(family: &str, n: usize, to: &str) -> String {
 /// The loaded specs of a file, with their source for error rendering.
 struct Loaded {
     specs: Vec<Spec>,
+    /// The file name as shown in messages.
+    shown: String,
+    /// The source text (for diagnostics with snippets).
+    text: String,
 }
 
 fn order_of(s: &str) -> OrderChoice {
@@ -306,7 +322,7 @@ fn load_common(c: &Common) -> Result<Loaded, Failure> {
             s.node_limit = Some(l);
         }
     }
-    Ok(Loaded { specs })
+    Ok(Loaded { specs, shown, text })
 }
 
 struct Run {
@@ -447,12 +463,38 @@ fn losing_initial_input(spec: &Spec, run: &Run) -> Option<String> {
     Some(parts.join(", "))
 }
 
-fn cmd_check(c: &Common) -> Result<u8, Failure> {
+fn explain_options(c: &Common, spec: &Spec) -> ExplainOptions {
+    ExplainOptions {
+        order: order_of(&c.order),
+        node_limit: spec.node_limit,
+        cancel: Some(encode_cancel()),
+        ..Default::default()
+    }
+}
+
+fn engine_failure(spec: &Spec, e: impl std::fmt::Display) -> Failure {
+    Failure(format!("{}: error: {e}", spec.name))
+}
+
+fn render_diags(loaded: &Loaded, diags: &[uas_spec::diag::Diagnostic]) -> String {
+    diags
+        .iter()
+        .map(|d| d.render(&loaded.shown, &loaded.text))
+        .collect()
+}
+
+fn cmd_check(c: &Common, with_core: bool) -> Result<u8, Failure> {
     let loaded = load_common(c)?;
     let mut code = 0;
     let mut out = Vec::new();
     for spec in &loaded.specs {
         let run = run_spec(spec, &c.order, c.quiet)?;
+        let core = if !run.sol.realizable && with_core {
+            explain::unrealizable_core(spec, &explain_options(c, spec))
+                .map_err(|e| engine_failure(spec, e))?
+        } else {
+            None
+        };
         if !run.sol.realizable {
             code = 1;
         }
@@ -460,6 +502,9 @@ fn cmd_check(c: &Common) -> Result<u8, Failure> {
             let mut j = stats_json(spec, &run);
             if !run.sol.realizable && spec.init == InitSemantics::ForallExists {
                 j["losing_initial_input"] = losing_initial_input(spec, &run).into();
+            }
+            if let Some(core) = &core {
+                j["unrealizable_core"] = core.to_json(spec);
             }
             out.push(j);
         } else {
@@ -472,12 +517,36 @@ fn cmd_check(c: &Common) -> Result<u8, Failure> {
                     "unrealizable"
                 }
             );
-            if !run.sol.realizable && spec.init == InitSemantics::ForallExists {
+            if let Some(core) = &core {
+                say_raw!("{}", render_diags(&loaded, &core.diagnostics(spec)));
+            } else if !run.sol.realizable && spec.init == InitSemantics::ForallExists {
                 if let Some(x) = losing_initial_input(spec, &run) {
                     say!("  the environment wins from the initial input {x}");
                 }
             }
             print_stats(spec, &run);
+        }
+    }
+    if c.json {
+        say!("{}", serde_json::to_string_pretty(&out).unwrap());
+    }
+    Ok(code)
+}
+
+fn cmd_explain(c: &Common) -> Result<u8, Failure> {
+    let loaded = load_common(c)?;
+    let mut code = 0;
+    let mut out = Vec::new();
+    for spec in &loaded.specs {
+        let opts = explain_options(c, spec);
+        let report = explain::explain(spec, &opts).map_err(|e| engine_failure(spec, e))?;
+        if !report.realizable {
+            code = 1;
+        }
+        if c.json {
+            out.push(report.to_json(spec));
+        } else {
+            say_raw!("{}", report.render(spec, &loaded.shown, &loaded.text));
         }
     }
     if c.json {

@@ -1,0 +1,849 @@
+//! Why a spec is unrealizable, in the spec's own words: a minimal set of conflicting
+//! guarantees (the *unrealizable core*), the environment's winning play against it, and the
+//! sanity checks that catch specs that are realizable for the wrong reason
+//! ([`sanity`]: vacuity, well-separation, deadlocks).
+//!
+//! The core is found by delta debugging ([`ddmin`](ddmin::ddmin)) over the user's
+//! guarantees: each candidate subset is checked by the engine with every assumption and every
+//! generated definition kept. All clauses are encoded once ([`ClauseBdds`]) and every subset's
+//! game is assembled from those BDDs, so a check costs one fixpoint and no encoding. Known
+//! results prune the search by monotonicity: fewer guarantees are easier for the system, so a
+//! subset of a realizable set is realizable and a superset of an unrealizable set is not.
+//!
+//! Assumptions are not part of the core of an unrealizable spec: dropping an assumption only
+//! helps the environment, so every assumption could be dropped and the spec would stay
+//! unrealizable. Their counterpart is [`assumption_core`]: for a realizable spec, the minimal
+//! set of assumptions the controller needs.
+
+mod ddmin;
+
+pub mod counter;
+pub mod sanity;
+
+use crate::core::{ClauseKind, Owner, Spec};
+use crate::diag::Diagnostic;
+use crate::encode::{ClauseBdds, EncodeOptions, Game, OrderChoice, Relation};
+use crate::solve::{SolveOptions, Solver};
+use crate::EngineError;
+use biodivine_lib_bdd::{Bdd, BddVariable};
+use counter::{CounterStrategy, Play, PlayEnd};
+use std::collections::HashMap;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+pub use ddmin::ddmin;
+
+/// Settings of the explanation.
+#[derive(Clone, Debug)]
+pub struct ExplainOptions {
+    /// Variable order of the shared encoding.
+    pub order: OrderChoice,
+    /// Node budget (default: the spec's own, else the encoder's default).
+    pub node_limit: Option<usize>,
+    /// Compute the environment's winning play on the core.
+    pub play: bool,
+    /// Longest play before it is cut (plays loop much sooner in practice).
+    pub max_play_steps: usize,
+    /// Set from another thread to stop.
+    pub cancel: Option<Arc<AtomicBool>>,
+}
+
+impl Default for ExplainOptions {
+    fn default() -> Self {
+        ExplainOptions {
+            order: OrderChoice::Auto,
+            node_limit: None,
+            play: true,
+            max_play_steps: 1000,
+            cancel: None,
+        }
+    }
+}
+
+/// A minimal set of guarantees that cannot all hold against the environment.
+#[derive(Clone, Debug)]
+pub struct UnrealizableCore {
+    /// The core, as indices into [`Spec::clauses`], in source order. Removing any one of them
+    /// makes the spec (with all assumptions) realizable.
+    pub guarantees: Vec<usize>,
+    /// The environment's winning play against the core, when asked for and computable.
+    pub play: Option<Play>,
+    /// Why there is no play, when there is none.
+    pub play_missing: Option<String>,
+    /// For a looping play, the liveness guarantee (index into [`Spec::clauses`]) that never
+    /// holds in the loop.
+    pub starved: Option<usize>,
+    /// For a play that ends in a dead end, a minimal set of guarantees (indices into
+    /// [`Spec::clauses`]) that no output satisfies after the environment's last move.
+    pub dead_end: Vec<usize>,
+    /// Realizability checks the search ran (cache hits not counted).
+    pub checks: usize,
+    /// Time to the core (without the play).
+    pub core_time: Duration,
+    /// Time of the play.
+    pub play_time: Duration,
+}
+
+/// The assumptions a realizable spec needs.
+#[derive(Clone, Debug)]
+pub struct AssumptionCore {
+    /// A minimal set of assumptions (indices into [`Spec::clauses`]) under which the spec is
+    /// still realizable.
+    pub needed: Vec<usize>,
+    /// The user's assumptions that are not needed.
+    pub unneeded: Vec<usize>,
+    /// Realizability checks the search ran.
+    pub checks: usize,
+}
+
+/// Whether a clause is one the user wrote and may be blamed for (not a generated definition).
+fn user_clause(spec: &Spec, i: usize, env: bool) -> bool {
+    let c = &spec.clauses[i];
+    !c.generated && c.kind.is_env() == env
+}
+
+/// Realizability of clause subsets of one spec, over one shared encoding, with caching.
+pub struct SubsetSolver<'s> {
+    spec: &'s Spec,
+    bank: ClauseBdds,
+    cancel: Option<Arc<AtomicBool>>,
+    cache: HashMap<Vec<bool>, bool>,
+    /// Clause masks known realizable / unrealizable (for pruning by monotonicity).
+    known: Vec<(Vec<bool>, bool)>,
+    /// Number of fixpoints computed.
+    pub checks: usize,
+}
+
+impl<'s> SubsetSolver<'s> {
+    /// Encodes every clause of `spec` once.
+    pub fn new(spec: &'s Spec, opts: &ExplainOptions) -> Result<Self, EngineError> {
+        let mut eo = EncodeOptions {
+            order: opts.order.clone(),
+            cancel: opts.cancel.clone(),
+            ..Default::default()
+        };
+        if let Some(l) = opts.node_limit.or(spec.node_limit) {
+            eo.node_limit = l;
+        }
+        Ok(SubsetSolver {
+            spec,
+            bank: ClauseBdds::new(spec, &eo)?,
+            cancel: opts.cancel.clone(),
+            cache: HashMap::new(),
+            known: Vec::new(),
+            checks: 0,
+        })
+    }
+
+    /// The per-clause BDDs.
+    pub fn bank(&self) -> &ClauseBdds {
+        &self.bank
+    }
+
+    /// The game of the clauses with `keep[i]`.
+    pub fn game(&self, keep: &[bool]) -> Result<Game, EngineError> {
+        Ok(self.bank.game(self.spec, |i| keep[i])?)
+    }
+
+    /// Whether the spec restricted to the clauses with `keep[i]` is realizable.
+    pub fn realizable(&mut self, keep: &[bool]) -> Result<bool, EngineError> {
+        if let Some(&r) = self.cache.get(keep) {
+            return Ok(r);
+        }
+        // `a` is at least as hard for the system as `b` when it keeps every guarantee of `b`
+        // and no assumption that `b` drops.
+        let harder = |a: &[bool], b: &[bool]| {
+            self.spec.clauses.iter().enumerate().all(|(i, c)| {
+                if c.kind.is_env() {
+                    !a[i] || b[i]
+                } else {
+                    !b[i] || a[i]
+                }
+            })
+        };
+        for (k, r) in &self.known {
+            if *r && harder(k, keep) {
+                return Ok(true);
+            }
+            if !*r && harder(keep, k) {
+                return Ok(false);
+            }
+        }
+        let game = self.game(keep)?;
+        let cancel = self.cancel.as_deref();
+        let sol = Solver::new(
+            &game,
+            SolveOptions {
+                init: self.spec.init,
+                cancel,
+                ..Default::default()
+            },
+        )
+        .solve()?;
+        self.checks += 1;
+        self.cache.insert(keep.to_vec(), sol.realizable);
+        self.known.push((keep.to_vec(), sol.realizable));
+        Ok(sol.realizable)
+    }
+}
+
+/// The unrealizable core of `spec`, or `None` if `spec` is realizable.
+pub fn unrealizable_core(
+    spec: &Spec,
+    opts: &ExplainOptions,
+) -> Result<Option<UnrealizableCore>, EngineError> {
+    let t0 = Instant::now();
+    let mut solver = SubsetSolver::new(spec, opts)?;
+    core_with(&mut solver, opts, t0)
+}
+
+/// The core, over an existing subset solver (`t0`: when the search started, for timing).
+fn core_with(
+    solver: &mut SubsetSolver<'_>,
+    opts: &ExplainOptions,
+    t0: Instant,
+) -> Result<Option<UnrealizableCore>, EngineError> {
+    let spec = solver.spec;
+    let n = spec.clauses.len();
+    if solver.realizable(&vec![true; n])? {
+        return Ok(None);
+    }
+    let candidates: Vec<usize> = (0..n).filter(|&i| user_clause(spec, i, false)).collect();
+    let keep_of = |subset: &[usize]| -> Vec<bool> {
+        let mut keep: Vec<bool> = (0..n).map(|i| !user_clause(spec, i, false)).collect();
+        for &i in subset {
+            keep[i] = true;
+        }
+        keep
+    };
+    let mut core = ddmin(&candidates, |s| {
+        solver.realizable(&keep_of(s)).map(|r| !r)
+    })?;
+    core.sort_unstable();
+    let core_time = t0.elapsed();
+    let mut out = UnrealizableCore {
+        guarantees: core.clone(),
+        play: None,
+        play_missing: None,
+        starved: None,
+        dead_end: Vec::new(),
+        checks: solver.checks,
+        core_time,
+        play_time: Duration::ZERO,
+    };
+    if opts.play {
+        let t1 = Instant::now();
+        let keep = keep_of(&core);
+        match core_play(spec, solver, &keep, opts) {
+            Ok((play, starved, dead_end)) => {
+                out.play = Some(play);
+                out.starved = starved;
+                out.dead_end = dead_end;
+            }
+            Err(e) => out.play_missing = Some(e),
+        }
+        out.play_time = t1.elapsed();
+    }
+    Ok(Some(out))
+}
+
+/// The environment's play on the game of `keep`, with the clauses that explain its end.
+fn core_play(
+    spec: &Spec,
+    solver: &SubsetSolver<'_>,
+    keep: &[bool],
+    opts: &ExplainOptions,
+) -> Result<(Play, Option<usize>, Vec<usize>), String> {
+    let game = solver.game(keep).map_err(|e| e.to_string())?;
+    let init = spec.init;
+    let cs = CounterStrategy::until(&game, opts.cancel.as_deref(), |w| {
+        CounterStrategy::wins_initially(&game, init, w)
+    })
+    .map_err(|e| e.to_string())?;
+    if !CounterStrategy::wins_initially(&game, init, cs.winning()) {
+        return Err("internal: the environment's fixpoint does not cover the initial states".into());
+    }
+    let play = cs.play(spec, init, opts.max_play_steps)?;
+    let justice: Vec<usize> = spec
+        .clauses_of(ClauseKind::SysJustice)
+        .filter(|(i, _)| keep[*i])
+        .map(|(i, _)| i)
+        .collect();
+    let bank = solver.bank();
+    let conflict = |fixed: &[(BddVariable, bool)], kind: ClauseKind, extra: Bdd| -> Vec<usize> {
+        // A minimal set of kept clauses of `kind` with no output under `fixed`; generated
+        // definitions and domain constraints (in `extra`) always count.
+        let mut base = extra.restrict(fixed);
+        for (i, c) in spec.clauses.iter().enumerate() {
+            if keep[i] && c.kind == kind && c.generated {
+                base = base.and(&bank.clauses[i].restrict(fixed));
+            }
+        }
+        let cands: Vec<usize> = (0..spec.clauses.len())
+            .filter(|&i| keep[i] && spec.clauses[i].kind == kind && !spec.clauses[i].generated)
+            .collect();
+        let restricted: HashMap<usize, Bdd> = cands
+            .iter()
+            .map(|&i| (i, bank.clauses[i].restrict(fixed)))
+            .collect();
+        let mut found = ddmin::<()>(&cands, |s| {
+            let mut acc = base.clone();
+            for i in s {
+                acc = acc.and(&restricted[i]);
+                if acc.is_false() {
+                    return Ok(true);
+                }
+            }
+            Ok(acc.is_false())
+        })
+        .unwrap_or_default();
+        found.sort_unstable();
+        found
+    };
+    let (starved, dead_end) = match &play.end {
+        PlayEnd::Loop { starved, .. } => (justice.get(*starved).copied(), Vec::new()),
+        PlayEnd::DeadEnd { env } => {
+            let last = play.steps.last().expect("a play has a step");
+            let mut fixed = assignment(&game, spec, last, false, None);
+            fixed.extend(assignment(&game, spec, env, true, Some(Owner::Env)));
+            let domains = bank.domain(Owner::Sys, true);
+            (None, conflict(&fixed, ClauseKind::SysSafety, domains))
+        }
+        PlayEnd::NoInitialOutput => {
+            let fixed = assignment(&game, spec, &play.steps[0], false, Some(Owner::Env));
+            let domains = bank.domain(Owner::Sys, false);
+            (None, conflict(&fixed, ClauseKind::SysInit, domains))
+        }
+        PlayEnd::Truncated => (None, Vec::new()),
+    };
+    Ok((play, starved, dead_end))
+}
+
+/// The assumptions a realizable spec needs, or `None` if it is unrealizable.
+pub fn assumption_core(
+    spec: &Spec,
+    opts: &ExplainOptions,
+) -> Result<Option<AssumptionCore>, EngineError> {
+    let mut solver = SubsetSolver::new(spec, opts)?;
+    assumptions_with(&mut solver)
+}
+
+fn assumptions_with(solver: &mut SubsetSolver<'_>) -> Result<Option<AssumptionCore>, EngineError> {
+    let spec = solver.spec;
+    let n = spec.clauses.len();
+    if !solver.realizable(&vec![true; n])? {
+        return Ok(None);
+    }
+    let candidates: Vec<usize> = (0..n).filter(|&i| user_clause(spec, i, true)).collect();
+    let keep_of = |subset: &[usize]| -> Vec<bool> {
+        let mut keep: Vec<bool> = (0..n).map(|i| !user_clause(spec, i, true)).collect();
+        for &i in subset {
+            keep[i] = true;
+        }
+        keep
+    };
+    let mut needed = ddmin(&candidates, |s| solver.realizable(&keep_of(s)))?;
+    needed.sort_unstable();
+    let unneeded = candidates
+        .iter()
+        .copied()
+        .filter(|i| !needed.contains(i))
+        .collect();
+    Ok(Some(AssumptionCore {
+        needed,
+        unneeded,
+        checks: solver.checks,
+    }))
+}
+
+/// Everything `uas-spec explain` says about one machine.
+#[derive(Clone, Debug)]
+pub struct Report {
+    /// The verdict.
+    pub realizable: bool,
+    /// For an unrealizable spec, its core and play.
+    pub core: Option<UnrealizableCore>,
+    /// For a realizable spec, the assumptions it needs.
+    pub assumptions: Option<AssumptionCore>,
+    /// The sanity checks' findings.
+    pub findings: Vec<sanity::Finding>,
+    /// Checks that did not run, and why (node budget).
+    pub skipped: Vec<String>,
+}
+
+/// Runs every explanation and sanity check on `spec`.
+pub fn explain(spec: &Spec, opts: &ExplainOptions) -> Result<Report, EngineError> {
+    let t0 = Instant::now();
+    let mut solver = SubsetSolver::new(spec, opts)?;
+    let all = vec![true; spec.clauses.len()];
+    let game = solver.game(&all)?;
+    let mut findings = Vec::new();
+    let mut skipped = Vec::new();
+    let mut note = |what: &str, e: crate::solve::SolveError| -> Result<(), EngineError> {
+        match e {
+            crate::solve::SolveError::Cancelled => Err(e.into()),
+            e => {
+                skipped.push(format!("{what}: {e}"));
+                Ok(())
+            }
+        }
+    };
+    let sol = Solver::new(
+        &game,
+        SolveOptions {
+            init: spec.init,
+            early_stop: false,
+            cancel: opts.cancel.as_deref(),
+            ..Default::default()
+        },
+    )
+    .solve()?;
+    let mut ctx = sanity::Context::new(spec, solver.bank(), &game);
+    match ctx.cheap_checks() {
+        Ok(f) => findings.extend(f),
+        Err(e) => note("initial-condition and deadlock checks", e)?,
+    }
+    match ctx.vacuity(sol.realizable.then_some(&sol.winning)) {
+        Ok(f) => findings.extend(f),
+        Err(e) => note("vacuity checks", e)?,
+    }
+    match ctx.well_separation() {
+        Ok(f) => findings.extend(f),
+        Err(e) => note("well-separation check", e)?,
+    }
+    drop(ctx);
+    let (core, assumptions) = if sol.realizable {
+        (None, assumptions_with(&mut solver)?)
+    } else {
+        (core_with(&mut solver, opts, t0)?, None)
+    };
+    Ok(Report {
+        realizable: sol.realizable,
+        core,
+        assumptions,
+        findings,
+        skipped,
+    })
+}
+
+impl Report {
+    /// The long form, with diagnostics rendered against the source.
+    pub fn render(&self, spec: &Spec, file: &str, source: &str) -> String {
+        let mut out = format!(
+            "{}: {}\n",
+            spec.name,
+            if self.realizable { "realizable" } else { "unrealizable" }
+        );
+        if let Some(core) = &self.core {
+            for d in core.diagnostics(spec) {
+                out.push_str(&d.render(file, source));
+            }
+            if let Some(why) = &core.play_missing {
+                out.push_str(&format!("  (no play: {why})\n"));
+            }
+            out.push_str(&format!(
+                "  core found with {} realizability checks in {:.3} s\n",
+                core.checks,
+                core.core_time.as_secs_f64()
+            ));
+        }
+        if let Some(a) = &self.assumptions {
+            let names = |is: &[usize]| {
+                is.iter()
+                    .map(|&i| format!("`{}`", spec.clauses[i].display_name()))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            if a.needed.is_empty() {
+                out.push_str("  the controller needs none of the assumptions\n");
+            } else {
+                out.push_str(&format!(
+                    "  the controller needs these assumptions: {}\n",
+                    names(&a.needed)
+                ));
+            }
+            if !a.unneeded.is_empty() {
+                out.push_str(&format!(
+                    "  realizable without: {}\n",
+                    names(&a.unneeded)
+                ));
+            }
+        }
+        if self.findings.is_empty() {
+            out.push_str("  sanity checks: nothing found (initial conditions, deadlocks, vacuity, well-separation)\n");
+        }
+        for f in &self.findings {
+            out.push_str(&f.diagnostic(spec).render(file, source));
+        }
+        for s in &self.skipped {
+            out.push_str(&format!("  skipped: {s}\n"));
+        }
+        out
+    }
+
+    /// The report as JSON.
+    pub fn to_json(&self, spec: &Spec) -> serde_json::Value {
+        let names = |is: &[usize]| {
+            is.iter()
+                .map(|&i| spec.clauses[i].display_name())
+                .collect::<Vec<_>>()
+        };
+        serde_json::json!({
+            "machine": spec.name,
+            "realizable": self.realizable,
+            "unrealizable_core": self.core.as_ref().map(|c| c.to_json(spec)),
+            "assumptions_needed": self.assumptions.as_ref().map(|a| names(&a.needed)),
+            "assumptions_unneeded": self.assumptions.as_ref().map(|a| names(&a.unneeded)),
+            "findings": self.findings.iter().map(|f| f.to_json(spec)).collect::<Vec<_>>(),
+            "skipped": self.skipped,
+        })
+    }
+}
+
+impl UnrealizableCore {
+    /// The names of the core's guarantees (labels, or kind and line).
+    pub fn core_labels(&self, spec: &Spec) -> Vec<String> {
+        self.guarantees
+            .iter()
+            .map(|&i| spec.clauses[i].display_name())
+            .collect()
+    }
+
+    /// The core as compiler diagnostics: first the verdict at the machine, then one error
+    /// per core clause at its span; the play is a note on the first.
+    pub fn diagnostics(&self, spec: &Spec) -> Vec<Diagnostic> {
+        let n = self.guarantees.len();
+        let what = if spec.is_monitor { "monitor" } else { "specification" };
+        let head = match n {
+            0 => format!(
+                "{what} `{}` is unrealizable even without its guarantees: the assumptions and the generated definitions conflict",
+                spec.name
+            ),
+            1 => format!(
+                "{what} `{}` is unrealizable: this guarantee cannot hold against the assumptions",
+                spec.name
+            ),
+            _ => format!(
+                "{what} `{}` is unrealizable: these {n} guarantees conflict",
+                spec.name
+            ),
+        };
+        let mut first = Diagnostic::error(spec.span, head);
+        if n > 1 {
+            first = first.with_note(
+                format!(
+                    "the core: {}; dropping any one of them makes the spec realizable",
+                    self.core_labels(spec)
+                        .iter()
+                        .map(|l| format!("`{l}`"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+                None,
+            );
+        }
+        if let Some(text) = self.render_play(spec) {
+            first = first.with_note(text, None);
+        }
+        let mut out = vec![first];
+        for &i in &self.guarantees {
+            let c = &spec.clauses[i];
+            let mut msg = format!(
+                "`{}` ({}) is part of the conflict",
+                c.display_name(),
+                c.kind.describe()
+            );
+            if self.starved == Some(i) {
+                msg.push_str(": the environment keeps it from ever holding again");
+            } else if self.dead_end.contains(&i) {
+                msg.push_str(": it has no solution after the environment's last move");
+            }
+            out.push(Diagnostic::error(c.span, msg));
+        }
+        out
+    }
+
+    /// The play as a table with a closing sentence, or `None` if there is no play.
+    pub fn render_play(&self, spec: &Spec) -> Option<String> {
+        let play = self.play.as_ref()?;
+        let mut out = String::from("how the environment wins:\n");
+        out.push_str(&render_table(spec, &play.steps, loop_start(play)));
+        let name = |i: usize| format!("`{}`", spec.clauses[i].display_name());
+        let names = |is: &[usize]| is.iter().map(|&i| name(i)).collect::<Vec<_>>().join(", ");
+        let last = play.steps.len().saturating_sub(1);
+        match &play.end {
+            PlayEnd::Loop { start, .. } => {
+                out.push_str(&format!(
+                    "after step {last} the play returns to step {start} and repeats forever"
+                ));
+                if let Some(s) = self.starved {
+                    out.push_str(&format!(
+                        ": every assumption holds infinitely often, but {} never holds again",
+                        name(s)
+                    ));
+                }
+            }
+            PlayEnd::DeadEnd { env } => {
+                let moves: Vec<String> = spec
+                    .vars_of(Owner::Env)
+                    .filter(|(_, v)| !v.name.starts_with("__"))
+                    .map(|(v, var)| format!("{} = {}", var.name, plain_value(spec, v, env[v])))
+                    .collect();
+                out.push_str(&format!(
+                    "after step {last} the environment moves to {}; then no output satisfies {}",
+                    moves.join(", "),
+                    if self.dead_end.is_empty() {
+                        "the safety guarantees".to_string()
+                    } else {
+                        names(&self.dead_end)
+                    }
+                ));
+            }
+            PlayEnd::NoInitialOutput => out.push_str(&format!(
+                "for this initial input no initial output satisfies {}",
+                if self.dead_end.is_empty() {
+                    "the initial guarantees".to_string()
+                } else {
+                    names(&self.dead_end)
+                }
+            )),
+            PlayEnd::Truncated => out.push_str("(the play was cut at its step budget)"),
+        }
+        Some(out)
+    }
+
+    /// The core and the play as JSON.
+    pub fn to_json(&self, spec: &Spec) -> serde_json::Value {
+        let clause = |i: usize| {
+            let c = &spec.clauses[i];
+            serde_json::json!({
+                "name": c.display_name(),
+                "label": c.label,
+                "kind": c.kind,
+                "line": c.span.line,
+                "column": c.span.col + 1,
+            })
+        };
+        let play = self.play.as_ref().map(|p| {
+            let steps: Vec<serde_json::Value> = p
+                .steps
+                .iter()
+                .map(|vals| {
+                    let mut env = serde_json::Map::new();
+                    let mut sys = serde_json::Map::new();
+                    for (v, var) in spec.vars.iter().enumerate() {
+                        if var.name.starts_with("__") {
+                            continue;
+                        }
+                        let val = json_value(spec, v, vals[v]);
+                        match var.owner {
+                            Owner::Env => env.insert(var.name.clone(), val),
+                            Owner::Sys => sys.insert(var.name.clone(), val),
+                        };
+                    }
+                    serde_json::json!({ "env": env, "sys": sys })
+                })
+                .collect();
+            let end = match &p.end {
+                PlayEnd::Loop { start, .. } => serde_json::json!({
+                    "kind": "loop",
+                    "loop_start": start,
+                    "never_holds": self.starved.map(clause),
+                }),
+                PlayEnd::DeadEnd { env } => {
+                    let mut m = serde_json::Map::new();
+                    for (v, var) in spec.vars_of(Owner::Env) {
+                        if !var.name.starts_with("__") {
+                            m.insert(var.name.clone(), json_value(spec, v, env[v]));
+                        }
+                    }
+                    serde_json::json!({
+                        "kind": "dead_end",
+                        "env_move": m,
+                        "unsatisfiable": self.dead_end.iter().map(|&i| clause(i)).collect::<Vec<_>>(),
+                    })
+                }
+                PlayEnd::NoInitialOutput => serde_json::json!({
+                    "kind": "no_initial_output",
+                    "unsatisfiable": self.dead_end.iter().map(|&i| clause(i)).collect::<Vec<_>>(),
+                }),
+                PlayEnd::Truncated => serde_json::json!({ "kind": "truncated" }),
+            };
+            serde_json::json!({ "steps": steps, "end": end })
+        });
+        serde_json::json!({
+            "core": self.guarantees.iter().map(|&i| clause(i)).collect::<Vec<_>>(),
+            "play": play,
+            "play_missing": self.play_missing,
+            "checks": self.checks,
+            "core_seconds": self.core_time.as_secs_f64(),
+            "play_seconds": self.play_time.as_secs_f64(),
+        })
+    }
+}
+
+fn loop_start(p: &Play) -> Option<usize> {
+    match p.end {
+        PlayEnd::Loop { start, .. } => Some(start),
+        _ => None,
+    }
+}
+
+/// A value as the user writes it in a table: `true`, `3`, `P2` (the variant alone).
+pub fn plain_value(spec: &Spec, v: usize, value: i64) -> String {
+    let s = spec.format_value(v, value);
+    match s.rsplit_once("::") {
+        Some((_, variant)) => variant.to_string(),
+        None => s,
+    }
+}
+
+fn json_value(spec: &Spec, v: usize, value: i64) -> serde_json::Value {
+    match spec.vars[v].domain {
+        crate::core::Domain::Bool => serde_json::Value::Bool(value != 0),
+        crate::core::Domain::Int { .. } => serde_json::Value::from(value),
+        crate::core::Domain::Enum(_) => serde_json::Value::from(plain_value(spec, v, value)),
+    }
+}
+
+/// The steps of a play as a table: `step | env values | sys values`, generated variables left
+/// out, the first step of a loop marked with `>`.
+pub fn render_table(spec: &Spec, steps: &[Vec<i64>], loop_start: Option<usize>) -> String {
+    let shown: Vec<usize> = spec
+        .vars_of(Owner::Env)
+        .chain(spec.vars_of(Owner::Sys))
+        .filter(|(_, v)| !v.name.starts_with("__"))
+        .map(|(i, _)| i)
+        .collect();
+    let n_env = shown
+        .iter()
+        .filter(|&&v| spec.vars[v].owner == Owner::Env)
+        .count();
+    let cells: Vec<Vec<String>> = steps
+        .iter()
+        .map(|vals| shown.iter().map(|&v| plain_value(spec, v, vals[v])).collect())
+        .collect();
+    let widths: Vec<usize> = shown
+        .iter()
+        .enumerate()
+        .map(|(k, &v)| {
+            cells
+                .iter()
+                .map(|r| r[k].len())
+                .chain([spec.vars[v].name.len()])
+                .max()
+                .unwrap_or(1)
+        })
+        .collect();
+    let row = |label: String, items: Vec<String>| -> String {
+        let mut s = format!("  {label:>6} |");
+        for (k, it) in items.iter().enumerate() {
+            if k == n_env {
+                s.push_str(" |");
+            }
+            s.push_str(&format!(" {:<w$}", it, w = widths[k]));
+        }
+        if n_env == items.len() {
+            s.push_str(" |");
+        }
+        s.trim_end().to_string() + "\n"
+    };
+    let mut out = row(
+        "step".into(),
+        shown.iter().map(|&v| spec.vars[v].name.clone()).collect(),
+    );
+    for (t, r) in cells.into_iter().enumerate() {
+        let label = if loop_start == Some(t) {
+            format!("> {t}")
+        } else {
+            t.to_string()
+        };
+        out.push_str(&row(label, r));
+    }
+    out
+}
+
+// ---- helpers shared by the submodules ------------------------------------------------------
+
+/// The BDD literals that fix the variables of `owner` (all if `None`) to `vals`.
+pub(crate) fn assignment(
+    g: &Game,
+    spec: &Spec,
+    vals: &[i64],
+    primed: bool,
+    owner: Option<Owner>,
+) -> Vec<(BddVariable, bool)> {
+    let mut a = Vec::new();
+    for (v, var) in spec.vars.iter().enumerate() {
+        if owner.is_some_and(|o| o != var.owner) {
+            continue;
+        }
+        a.extend(g.encode_value(v, primed, vals[v]));
+    }
+    a
+}
+
+/// The conjunction of a relation's clusters under a partial assignment.
+pub(crate) fn restrict_relation(g: &Game, rel: &Relation, a: &[(BddVariable, bool)]) -> Bdd {
+    let mut acc = g.vars.mk_true();
+    for c in &rel.clusters {
+        if acc.is_false() {
+            break;
+        }
+        acc = acc.and(&c.bdd.restrict(a));
+    }
+    acc
+}
+
+/// A preference applied before picking values: avoid a set when possible.
+pub(crate) enum Prefer {
+    /// Prefer values outside this set.
+    Avoid(Bdd),
+}
+
+/// Picks values of `owner`'s variables (current or next copy) from `set`: first narrow the
+/// set by the preferences that leave it non-empty, then, variable by variable, keep the value
+/// in `prefer` when the set allows it. Returns `prefer` with the owner's entries replaced, or
+/// `None` if `set` is empty.
+pub(crate) fn pick_close(
+    g: &Game,
+    spec: &Spec,
+    set: &Bdd,
+    owner: Owner,
+    primed: bool,
+    prefer: &[i64],
+    prefs: &[Prefer],
+) -> Option<Vec<i64>> {
+    let mut acc = set.clone();
+    if acc.is_false() {
+        return None;
+    }
+    for p in prefs {
+        match p {
+            Prefer::Avoid(b) => {
+                let t = acc.and_not(b);
+                if !t.is_false() {
+                    acc = t;
+                }
+            }
+        }
+    }
+    let mut out = prefer.to_vec();
+    for (v, var) in spec.vars.iter().enumerate() {
+        if var.owner != owner {
+            continue;
+        }
+        let keep = g.encode_value(v, primed, prefer[v]);
+        let t = acc.restrict(&keep);
+        if !t.is_false() {
+            acc = t;
+            continue;
+        }
+        let w = acc.sat_witness()?;
+        let val = g.decode(v, primed, &w);
+        out[v] = val;
+        acc = acc.restrict(&g.encode_value(v, primed, val));
+    }
+    Some(out)
+}
