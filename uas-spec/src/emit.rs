@@ -1442,6 +1442,7 @@ const KEYWORDS: &[&str] = &[
 
 /// The Rust identifier for `name` (raw for keywords), or `None` if there is none.
 pub fn ident(name: &str) -> Option<Ident> {
+    let name = name.strip_prefix("r#").unwrap_or(name);
     let mut chars = name.chars();
     let first = chars.next()?;
     if !(first == '_' || first.is_alphabetic()) || !chars.all(|c| c == '_' || c.is_alphanumeric()) {

@@ -189,20 +189,53 @@ fn memo() -> &'static Mutex<HashMap<u128, String>> {
     MEMO.get_or_init(|| Mutex::new(HashMap::new()))
 }
 
-/// The cache key of a normalized input: a 128-bit FNV-1a hash of the crate version and the
-/// text.
+/// The cache key of a normalized input: a 128-bit FNV-1a hash of the crate version, the
+/// engine's own source (so that a changed engine never reuses an old expansion) and the text.
 pub fn cache_key(text: &str) -> u128 {
+    fnv(engine_fingerprint()
+        .to_le_bytes()
+        .iter()
+        .copied()
+        .chain(text.bytes()))
+}
+
+fn fnv(bytes: impl Iterator<Item = u8>) -> u128 {
     const PRIME: u128 = 0x0000000001000000000000000000013B;
     let mut h: u128 = 0x6c62272e07bb014262b821756295c58d;
-    for b in env!("CARGO_PKG_VERSION")
-        .bytes()
-        .chain([0u8])
-        .chain(text.bytes())
-    {
+    for b in bytes {
         h ^= b as u128;
         h = h.wrapping_mul(PRIME);
     }
     h
+}
+
+/// A hash of this crate's version and of the source of every stage the expansion runs.
+fn engine_fingerprint() -> u128 {
+    static FINGERPRINT: OnceLock<u128> = OnceLock::new();
+    *FINGERPRINT.get_or_init(|| {
+        const SOURCES: &[&[u8]] = &[
+            env!("CARGO_PKG_VERSION").as_bytes(),
+            include_bytes!("lib.rs"),
+            include_bytes!("ast.rs"),
+            include_bytes!("parse.rs"),
+            include_bytes!("check.rs"),
+            include_bytes!("core.rs"),
+            include_bytes!("diag.rs"),
+            include_bytes!("encode.rs"),
+            include_bytes!("bdd.rs"),
+            include_bytes!("solve.rs"),
+            include_bytes!("strategy.rs"),
+            include_bytes!("explain.rs"),
+            include_bytes!("explain/counter.rs"),
+            include_bytes!("explain/ddmin.rs"),
+            include_bytes!("explain/sanity.rs"),
+            include_bytes!("print.rs"),
+            include_bytes!("slugs.rs"),
+            include_bytes!("emit.rs"),
+            include_bytes!("expand.rs"),
+        ];
+        fnv(SOURCES.iter().flat_map(|s| s.iter().copied().chain([0u8])))
+    })
 }
 
 /// The spec of one invocation.
@@ -260,7 +293,7 @@ impl Source {
             Err(e) => {
                 return Err(emit::compile_error_at(
                     span,
-                    &format!("cannot read `{}`: {e}", path.display()),
+                    &format!("cannot read `{rel}` (relative to CARGO_MANIFEST_DIR): {e}"),
                 ))
             }
         };
@@ -317,7 +350,10 @@ pub fn pipeline(file: &ast::File) -> (Vec<Diagnostic>, Vec<MachineCode>) {
             diags.extend(d.0);
             for m in &file.machines {
                 let iface = Interface::from_ast(m, &file.consts);
-                if iface.problems(m.span).is_empty() {
+                let seen = machines.iter().any(|c: &MachineCode| {
+                    c.interface.name == iface.name || c.interface.module == iface.module
+                });
+                if !seen && iface.problems(m.span).is_empty() {
                     machines.push(MachineCode {
                         interface: iface,
                         body: Body::Stub,
@@ -340,25 +376,29 @@ pub fn pipeline(file: &ast::File) -> (Vec<Diagnostic>, Vec<MachineCode>) {
         }
     }
     let mut modules: HashMap<String, DiagSpan> = HashMap::new();
-    for m in &machines {
+    machines.retain(|m| {
         let span = file
             .machines
             .iter()
             .find(|a| a.name.name == m.interface.name)
             .map_or_else(DiagSpan::call_site, |a| a.name.span);
-        if let Some(prev) = modules.insert(m.interface.module.clone(), span) {
-            diags.push(
-                Diagnostic::error(
-                    span,
-                    format!(
-                        "machine `{}` would generate module `{}`, which another machine generates",
-                        m.interface.name, m.interface.module
-                    ),
-                )
-                .with_note("the other machine", Some(prev)),
-            );
+        match modules.insert(m.interface.module.clone(), span) {
+            None => true,
+            Some(prev) => {
+                diags.push(
+                    Diagnostic::error(
+                        span,
+                        format!(
+                            "machine `{}` would generate module `{}`, which another machine generates",
+                            m.interface.name, m.interface.module
+                        ),
+                    )
+                    .with_note("the other machine", Some(prev)),
+                );
+                false
+            }
         }
-    }
+    });
     (diags, machines)
 }
 
@@ -463,17 +503,32 @@ fn strategy_body(spec: &Spec, sym: &Symbolic<'_>, iface: &Interface) -> Result<B
     SymbolicCode::build(spec, sym).map(|s| Body::Symbolic(Box::new(s)))
 }
 
-/// The errors for an unrealizable spec, and the names of its core's clauses.
+/// The errors for an unrealizable spec (its unrealizable core, one error per clause at its
+/// span, the environment's winning play as a note), and the names of the core's clauses.
 fn unrealizable(spec: &Spec) -> (Vec<Diagnostic>, Vec<String>) {
-    let d = Diagnostic::error(
-        spec.span,
-        format!("specification `{}` is unrealizable", spec.name),
-    )
-    .with_note(
-        "no controller meets every guarantee against every environment allowed by the assumptions",
-        None,
-    );
-    (vec![d], Vec::new())
+    match crate::explain::unrealizable_core(spec, &crate::explain::ExplainOptions::default()) {
+        Ok(Some(core)) => (core.diagnostics(spec), core.core_labels(spec)),
+        Ok(None) => (
+            vec![Diagnostic::error(
+                spec.span,
+                format!(
+                    "specification `{}` is unrealizable, but no unrealizable core was found",
+                    spec.name
+                ),
+            )],
+            Vec::new(),
+        ),
+        Err(e) => (
+            vec![Diagnostic::error(
+                spec.span,
+                format!(
+                    "specification `{}` is unrealizable (its core could not be computed: {e})",
+                    spec.name
+                ),
+            )],
+            Vec::new(),
+        ),
+    }
 }
 
 /// The stream with every invisible group (`Delimiter::None`, which `macro_rules!` puts around

@@ -28,6 +28,7 @@ pub mod print;
 pub mod slugs;
 pub mod solve;
 pub mod strategy;
+pub mod explain;
 
 /// Anything that can stop the engine on a spec that parsed and checked.
 #[derive(Clone, Debug, PartialEq, Eq)]

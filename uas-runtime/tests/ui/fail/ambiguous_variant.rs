@@ -1,0 +1,15 @@
+uas_runtime::gr1! {
+    machine M {
+        enum Light { Off, On }
+        enum Pump { Off, Run }
+        env { a: bool }
+        sys { b: bool, l: Light, p: Pump }
+        guarantee { always a -> l == Off; }
+    }
+}
+
+fn main() {
+    // The types exist despite the error: no knock-on errors here.
+    let mut m = M::new();
+    let _ = m.step(&m::Inputs { a: true }).map(|o| o.b);
+}

@@ -1,0 +1,14 @@
+uas_runtime::gr1! {
+    #[gr1(expect = "maybe")]
+    machine M {
+        env { a: bool }
+        sys { b: bool }
+        guarantee { always next(b) <-> next(a); }
+    }
+}
+
+fn main() {
+    // The types exist despite the error: no knock-on errors here.
+    let mut m = M::new();
+    let _ = m.step(&m::Inputs { a: true }).map(|o| o.b);
+}

@@ -1,0 +1,13 @@
+uas_runtime::gr1! {
+    machine M {
+        env { a: bool }
+        sys { b: bool }
+        guarantee { always a < b; }
+    }
+}
+
+fn main() {
+    // The types exist despite the error: no knock-on errors here.
+    let mut m = M::new();
+    let _ = m.step(&m::Inputs { a: true }).map(|o| o.b);
+}

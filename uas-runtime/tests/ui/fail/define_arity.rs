@@ -1,0 +1,14 @@
+uas_runtime::gr1! {
+    machine M {
+        env { a: bool }
+        sys { b: bool }
+        define both(x: bool, y: bool) = x & y;
+        guarantee { always both(a) -> b; }
+    }
+}
+
+fn main() {
+    // The types exist despite the error: no knock-on errors here.
+    let mut m = M::new();
+    let _ = m.step(&m::Inputs { a: true }).map(|o| o.b);
+}

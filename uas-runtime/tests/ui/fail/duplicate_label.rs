@@ -1,0 +1,16 @@
+uas_runtime::gr1! {
+    machine M {
+        env { a: bool }
+        sys { b: bool }
+        guarantee {
+            g: always next(b) <-> next(a);
+            g: always b -> a;
+        }
+    }
+}
+
+fn main() {
+    // The types exist despite the error: no knock-on errors here.
+    let mut m = M::new();
+    let _ = m.step(&m::Inputs { a: true }).map(|o| o.b);
+}

@@ -1,0 +1,3 @@
+uas_runtime::gr1!(file = "no/such/spec.gr1");
+
+fn main() {}

@@ -1,0 +1,17 @@
+uas_runtime::gr1! {
+    machine M {
+        env { a: bool }
+        sys { b: bool }
+        guarantee {
+            on: always next(b);
+            off: always a -> !next(b);
+            free: always b | !b;
+        }
+    }
+}
+
+fn main() {
+    // The types exist despite the error: no knock-on errors here.
+    let mut m = M::new();
+    let _ = m.step(&m::Inputs { a: true }).map(|o| o.b);
+}
