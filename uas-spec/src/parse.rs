@@ -33,7 +33,9 @@
 //! sum         := unary (("+" | "-") unary)*
 //! unary       := ("!" | "~") unary | "-" unary | primary
 //! primary     := "true" | "false" | "TRUE" | "FALSE" | INT | path | "(" expr ")"
-//!              | IDENT "(" expr,* ")"
+//!              | IDENT "(" expr,* ")"       -- next, ite, min, max, prev, once, historically,
+//!                                           -- since, triggered, between, held_for,
+//!                                           -- within_last, pending_for, or a define
 //!              | "match" expr "{" pattern "=>" expr ("," pattern "=>" expr)* ","? "}"
 //! pattern     := path | "-"? INT | "true" | "false" | "_"
 //! path        := IDENT ("::" IDENT)*
