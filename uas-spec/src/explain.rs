@@ -217,9 +217,7 @@ fn core_with(
         }
         keep
     };
-    let mut core = ddmin(&candidates, |s| {
-        solver.realizable(&keep_of(s)).map(|r| !r)
-    })?;
+    let mut core = ddmin(&candidates, |s| solver.realizable(&keep_of(s)).map(|r| !r))?;
     core.sort_unstable();
     let core_time = t0.elapsed();
     let mut out = UnrealizableCore {
@@ -262,7 +260,9 @@ fn core_play(
     })
     .map_err(|e| e.to_string())?;
     if !CounterStrategy::wins_initially(&game, init, cs.winning()) {
-        return Err("internal: the environment's fixpoint does not cover the initial states".into());
+        return Err(
+            "internal: the environment's fixpoint does not cover the initial states".into(),
+        );
     }
     let play = cs.play(spec, init, opts.max_play_steps)?;
     let justice: Vec<usize> = spec
@@ -433,7 +433,11 @@ impl Report {
         let mut out = format!(
             "{}: {}\n",
             spec.name,
-            if self.realizable { "realizable" } else { "unrealizable" }
+            if self.realizable {
+                "realizable"
+            } else {
+                "unrealizable"
+            }
         );
         if let Some(core) = &self.core {
             for d in core.diagnostics(spec) {
@@ -464,10 +468,7 @@ impl Report {
                 ));
             }
             if !a.unneeded.is_empty() {
-                out.push_str(&format!(
-                    "  realizable without: {}\n",
-                    names(&a.unneeded)
-                ));
+                out.push_str(&format!("  realizable without: {}\n", names(&a.unneeded)));
             }
         }
         if self.findings.is_empty() {
@@ -514,7 +515,11 @@ impl UnrealizableCore {
     /// per core clause at its span; the play is a note on the first.
     pub fn diagnostics(&self, spec: &Spec) -> Vec<Diagnostic> {
         let n = self.guarantees.len();
-        let what = if spec.is_monitor { "monitor" } else { "specification" };
+        let what = if spec.is_monitor {
+            "monitor"
+        } else {
+            "specification"
+        };
         let head = match n {
             0 => format!(
                 "{what} `{}` is unrealizable even without its guarantees: the assumptions and the generated definitions conflict",
@@ -722,7 +727,12 @@ pub fn render_table(spec: &Spec, steps: &[Vec<i64>], loop_start: Option<usize>) 
         .count();
     let cells: Vec<Vec<String>> = steps
         .iter()
-        .map(|vals| shown.iter().map(|&v| plain_value(spec, v, vals[v])).collect())
+        .map(|vals| {
+            shown
+                .iter()
+                .map(|&v| plain_value(spec, v, vals[v]))
+                .collect()
+        })
         .collect();
     let widths: Vec<usize> = shown
         .iter()

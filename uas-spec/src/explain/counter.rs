@@ -104,7 +104,10 @@ impl<'g> CounterStrategy<'g> {
                         rings_all.push(rings);
                     }
                     if same(&ynew, &y) {
-                        starve.push(Starve { y, rings: rings_all });
+                        starve.push(Starve {
+                            y,
+                            rings: rings_all,
+                        });
                         break;
                     }
                     y = ynew;
@@ -192,12 +195,14 @@ impl<'g> CounterStrategy<'g> {
         // The initial state.
         let first: Vec<i64> = match init {
             InitSemantics::ForallExists => {
-                let escape =
-                    crate::bdd::exists(&g.sys_init.and_not(w), &g.sys_unprimed, lim).map_err(err)?;
+                let escape = crate::bdd::exists(&g.sys_init.and_not(w), &g.sys_unprimed, lim)
+                    .map_err(err)?;
                 let xs = g.env_init.and_not(&escape);
                 let x0 = pick_close(g, spec, &xs, Owner::Env, false, &lo, &[])
                     .ok_or("the environment has no winning initial input")?;
-                let ys = g.sys_init.restrict(&assignment(g, spec, &x0, false, Some(Owner::Env)));
+                let ys = g
+                    .sys_init
+                    .restrict(&assignment(g, spec, &x0, false, Some(Owner::Env)));
                 match pick_close(g, spec, &ys, Owner::Sys, false, &x0, &[]) {
                     Some(s) => s,
                     None => {
@@ -211,8 +216,15 @@ impl<'g> CounterStrategy<'g> {
             InitSemantics::ExistsForall => {
                 // The system commits first to an output that some input allows.
                 let ys = crate::bdd::exists(&g.sys_init, &g.env_unprimed, lim).map_err(err)?;
-                let y0 = pick_close(g, spec, &ys, Owner::Sys, false, &lo, &[])
-                    .ok_or("no initial output is allowed by the guarantees")?;
+                let Some(y0) = pick_close(g, spec, &ys, Owner::Sys, false, &lo, &[]) else {
+                    // No output is allowed for any input.
+                    let x0 = pick_close(g, spec, &g.env_init, Owner::Env, false, &lo, &[])
+                        .ok_or("the initial assumptions cannot hold")?;
+                    return Ok(Play {
+                        steps: vec![x0],
+                        end: PlayEnd::NoInitialOutput,
+                    });
+                };
                 let ya = assignment(g, spec, &y0, false, Some(Owner::Sys));
                 let bad_for_sys = g.sys_init.not().or(w);
                 let xs = g.env_init.and(&bad_for_sys).restrict(&ya);
@@ -250,10 +262,7 @@ impl<'g> CounterStrategy<'g> {
                 steps.pop();
                 return Ok(Play {
                     steps,
-                    end: PlayEnd::Loop {
-                        start,
-                        starved: j,
-                    },
+                    end: PlayEnd::Loop { start, starved: j },
                 });
             }
             seen.insert((cur.clone(), r, j, i), steps.len() - 1);
@@ -279,12 +288,9 @@ impl<'g> CounterStrategy<'g> {
             }
             // The environment's moves after which every legal system move lands in `target`.
             let sys_here = restrict_relation(g, &g.sys_trans, &ca);
-            let escape = crate::bdd::exists(
-                &sys_here.and_not(&g.prime(&target)),
-                &g.sys_primed,
-                lim,
-            )
-            .map_err(err)?;
+            let escape =
+                crate::bdd::exists(&sys_here.and_not(&g.prime(&target)), &g.sys_primed, lim)
+                    .map_err(err)?;
             let env_here = restrict_relation(g, &g.env_trans, &ca);
             let good_x = env_here.and_not(&escape);
             let nxt_x = pick_close(g, spec, &good_x, Owner::Env, true, &cur, &[])
@@ -298,7 +304,10 @@ impl<'g> CounterStrategy<'g> {
                 });
             }
             // The system delays the environment as long as it can.
-            let mut prefs = vec![Prefer::Avoid(g.prime(&lvl.below)), Prefer::Avoid(g.prime(&reach_e))];
+            let mut prefs = vec![
+                Prefer::Avoid(g.prime(&lvl.below)),
+                Prefer::Avoid(g.prime(&reach_e)),
+            ];
             if k > 1 {
                 prefs.push(Prefer::Avoid(g.prime(&rings[k - 2])));
             }

@@ -50,7 +50,13 @@ pub struct Finding {
 }
 
 impl Finding {
-    fn new(spec: &Spec, kind: &'static str, severity: Severity, message: String, clauses: Vec<usize>) -> Finding {
+    fn new(
+        spec: &Spec,
+        kind: &'static str,
+        severity: Severity,
+        message: String,
+        clauses: Vec<usize>,
+    ) -> Finding {
         let span = clauses
             .first()
             .map(|&i| spec.clauses[i].span)
@@ -191,7 +197,15 @@ impl<'a> Context<'a> {
     fn state_in(&self, set: &Bdd) -> Option<Vec<i64>> {
         let env = pick_close(self.game, self.spec, set, Owner::Env, false, &self.lo, &[])?;
         let ea = assignment(self.game, self.spec, &env, false, Some(Owner::Env));
-        pick_close(self.game, self.spec, &set.restrict(&ea), Owner::Sys, false, &env, &[])
+        pick_close(
+            self.game,
+            self.spec,
+            &set.restrict(&ea),
+            Owner::Sys,
+            false,
+            &env,
+            &[],
+        )
     }
 
     /// `Cex S = ∃x'. ρe ∧ ∀y'. (ρs → S')`.
@@ -238,7 +252,10 @@ impl<'a> Context<'a> {
         let g = self.game;
         let mut out = Vec::new();
         if g.env_init.is_false() {
-            let core = self.empty_core(&self.bank.domain(Owner::Env, false), &self.clauses(ClauseKind::EnvInit));
+            let core = self.empty_core(
+                &self.bank.domain(Owner::Env, false),
+                &self.clauses(ClauseKind::EnvInit),
+            );
             out.push(Finding::new(
                 spec,
                 "init_assumptions_unsatisfiable",
@@ -269,7 +286,11 @@ impl<'a> Context<'a> {
                 let mut core = ddmin::<()>(&cands, |s| {
                     let mut acc = base.clone();
                     for i in s {
-                        let b = &restricted.iter().find(|(k, _)| k == i).expect("a candidate").1;
+                        let b = &restricted
+                            .iter()
+                            .find(|(k, _)| k == i)
+                            .expect("a candidate")
+                            .1;
                         acc = acc.and(b);
                     }
                     Ok(acc.is_false())
@@ -343,7 +364,13 @@ impl<'a> Context<'a> {
                     let mut core = ddmin::<()>(&cands, |sub| {
                         let mut acc = base.clone();
                         for i in sub {
-                            acc = acc.and(&restricted.iter().find(|(k, _)| k == i).expect("a candidate").1);
+                            acc = acc.and(
+                                &restricted
+                                    .iter()
+                                    .find(|(k, _)| k == i)
+                                    .expect("a candidate")
+                                    .1,
+                            );
                         }
                         Ok(acc.is_false())
                     })
@@ -507,7 +534,11 @@ impl<'a> Context<'a> {
             .and(&self.bank.domain(Owner::Sys, false))
             .and(&self.bank.domain(Owner::Sys, true));
         // Assumptions that are false everywhere.
-        for kind in [ClauseKind::EnvInit, ClauseKind::EnvSafety, ClauseKind::EnvJustice] {
+        for kind in [
+            ClauseKind::EnvInit,
+            ClauseKind::EnvSafety,
+            ClauseKind::EnvJustice,
+        ] {
             for i in self.clauses(kind) {
                 if self.bank.clauses[i].and(&all_dom).is_false() {
                     out.push(Finding::new(
@@ -565,7 +596,10 @@ impl<'a> Context<'a> {
             }
             r
         };
-        let sys_base = self.bank.domain(Owner::Sys, false).and(&self.bank.domain(Owner::Sys, true));
+        let sys_base = self
+            .bank
+            .domain(Owner::Sys, false)
+            .and(&self.bank.domain(Owner::Sys, true));
         for kind in [ClauseKind::SysInit, ClauseKind::SysSafety] {
             let cs = self.clauses(kind);
             if cs.len() > 300 {
@@ -574,7 +608,9 @@ impl<'a> Context<'a> {
             let ctx = if kind == ClauseKind::SysInit {
                 g.env_init.and(&self.bank.domain(Owner::Sys, false))
             } else {
-                env_ctx.and(&sys_base).and(&self.generated(ClauseKind::SysSafety))
+                env_ctx
+                    .and(&sys_base)
+                    .and(&self.generated(ClauseKind::SysSafety))
             };
             // Latest first, so that of two equivalent clauses the first written is kept; a
             // clause found redundant is not used to explain others, so that all reported
@@ -770,12 +806,18 @@ impl<'a> Context<'a> {
             let up = g.vars.mk_literal(bit, true);
             let can_raise = g.sys_trans.and_exists(&wp.and(&up), self.limit)?;
             let can_lower = g.sys_trans.and_exists(&wp.and_not(&up), self.limit)?;
-            let free = can_raise.and(&can_lower).and(&env_moves).and(reach).and(winning);
+            let free = can_raise
+                .and(&can_lower)
+                .and(&env_moves)
+                .and(reach)
+                .and(winning);
             if free.is_false() {
                 continue;
             }
             let cur_set = crate::bdd::exists(&free, &g.env_primed, self.limit)?;
-            let Some(s) = self.state_in(&cur_set) else { continue };
+            let Some(s) = self.state_in(&cur_set) else {
+                continue;
+            };
             let sa = assignment(g, spec, &s, false, None);
             let x = pick_close(g, spec, &free.restrict(&sa), Owner::Env, true, &s, &[]);
             out.push(

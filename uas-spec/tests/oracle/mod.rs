@@ -23,6 +23,7 @@
 
 #![allow(dead_code, clippy::needless_range_loop)]
 
+pub mod gen;
 pub mod model_check;
 
 use uas_spec::core::{ClauseKind, Expr, InitSemantics, Owner, Spec};

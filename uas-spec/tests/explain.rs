@@ -1,0 +1,631 @@
+//! Explanations of unrealizable specs and the sanity checks, against the brute-force oracle
+//! (`tests/oracle`): cores are unrealizable and minimal, plays are legal and defeat the
+//! system, the environment's winning region is the complement of the system's; and golden
+//! cores for the paper's Example 1 and the mutations of table 3.4 of the design notes.
+
+mod oracle;
+
+use oracle::gen::{gen_spec_with, splitmix, CHOICES};
+use oracle::Space;
+use proptest::prelude::*;
+use std::path::PathBuf;
+use uas_spec::core::{ClauseKind, InitSemantics, Spec};
+use uas_spec::explain::counter::{CounterStrategy, PlayEnd};
+use uas_spec::explain::{self, ExplainOptions, UnrealizableCore};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn spec_of(text: &str) -> Spec {
+    match uas_spec::check::check_str(text) {
+        Ok(mut c) => c.specs.remove(0),
+        Err(d) => panic!("{}\n{text}", d.render("test.gr1", text)),
+    }
+}
+
+fn slugs_spec(text: &str) -> Spec {
+    let file = uas_spec::slugs::import(text, "Spec")
+        .unwrap_or_else(|d| panic!("{}", d.render("spec", text)));
+    uas_spec::check::check_file(&file)
+        .unwrap_or_else(|d| panic!("{}", d.render("spec", text)))
+        .specs
+        .remove(0)
+}
+
+fn shared(name: &str) -> String {
+    std::fs::read_to_string(root().join("../shared/specs").join(name)).unwrap()
+}
+
+fn core_of(spec: &Spec) -> UnrealizableCore {
+    explain::unrealizable_core(spec, &ExplainOptions::default())
+        .unwrap()
+        .expect("unrealizable")
+}
+
+/// The source text of each core clause (its first line), for readable golden assertions.
+fn core_lines(spec: &Spec, text: &str, core: &UnrealizableCore) -> Vec<String> {
+    core.guarantees
+        .iter()
+        .map(|&i| {
+            let line = spec.clauses[i].span.line as usize;
+            text.lines().nth(line - 1).unwrap().trim().to_string()
+        })
+        .collect()
+}
+
+/// `spec` with only the clauses `keep` (by index).
+fn restricted(spec: &Spec, keep: &[bool]) -> Spec {
+    let mut s = spec.clone();
+    s.clauses = spec
+        .clauses
+        .iter()
+        .zip(keep)
+        .filter(|(_, k)| **k)
+        .map(|(c, _)| c.clone())
+        .collect();
+    s
+}
+
+fn user_guarantee(spec: &Spec, i: usize) -> bool {
+    !spec.clauses[i].generated && !spec.clauses[i].kind.is_env()
+}
+
+/// The clauses kept when only the core's guarantees are.
+fn core_keep(spec: &Spec, core: &UnrealizableCore) -> Vec<bool> {
+    (0..spec.clauses.len())
+        .map(|i| !user_guarantee(spec, i) || core.guarantees.contains(&i))
+        .collect()
+}
+
+/// Checks a core with the oracle: unrealizable, and realizable without any one of its
+/// clauses.
+fn check_core(spec: &Spec, core: &UnrealizableCore) -> Result<(), String> {
+    let keep = core_keep(spec, core);
+    if oracle::solve(&restricted(spec, &keep))?.realizable {
+        return Err("the core is realizable".into());
+    }
+    for &i in &core.guarantees {
+        let mut k = keep.clone();
+        k[i] = false;
+        if !oracle::solve(&restricted(spec, &k))?.realizable {
+            return Err(format!(
+                "the core is not minimal: without `{}` it is still unrealizable",
+                spec.clauses[i].display_name()
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Checks that the play is legal for the core spec and that the system loses it.
+fn check_play(spec: &Spec, core: &UnrealizableCore) -> Result<(), String> {
+    let play = core.play.as_ref().ok_or("no play")?;
+    let r = restricted(spec, &core_keep(spec, core));
+    let space = Space::new(&r, 1 << 16)?;
+    let holds = |kind: ClauseKind, cur: &[i64], nxt: &[i64]| {
+        oracle::exprs(&r, kind).iter().all(|e| e.holds(cur, nxt))
+    };
+    let steps = &play.steps;
+    let s0 = steps.first().ok_or("empty play")?;
+    for s in steps {
+        if space.index(s).is_none() {
+            return Err(format!(
+                "a value out of its domain: {}",
+                oracle::show(spec, s)
+            ));
+        }
+    }
+    if !holds(ClauseKind::EnvInit, s0, s0) {
+        return Err("step 0 violates the initial assumptions".into());
+    }
+    let with_sys = |base: &[i64], y: usize| {
+        let mut v = base.to_vec();
+        space.write_sys(y, &mut v);
+        v
+    };
+    if play.end == PlayEnd::NoInitialOutput {
+        let stuck = match spec.init {
+            InitSemantics::ExistsForall => !holds(ClauseKind::SysInit, s0, s0),
+            _ => (0..space.ny).all(|y| {
+                let v = with_sys(s0, y);
+                !holds(ClauseKind::SysInit, &v, &v)
+            }),
+        };
+        return if stuck && steps.len() == 1 {
+            Ok(())
+        } else {
+            Err("the initial input leaves an initial output".into())
+        };
+    }
+    if !holds(ClauseKind::SysInit, s0, s0) {
+        return Err("step 0 violates the initial guarantees".into());
+    }
+    let legal = |a: &[i64], b: &[i64]| {
+        holds(ClauseKind::EnvSafety, a, b) && holds(ClauseKind::SysSafety, a, b)
+    };
+    for w in steps.windows(2) {
+        if !legal(&w[0], &w[1]) {
+            return Err(format!(
+                "illegal step {} -> {}",
+                oracle::show(spec, &w[0]),
+                oracle::show(spec, &w[1])
+            ));
+        }
+    }
+    let last = steps.last().unwrap();
+    match &play.end {
+        PlayEnd::Loop { start, starved } => {
+            if !legal(last, &steps[*start]) {
+                return Err("the loop does not close legally".into());
+            }
+            let lp = &steps[*start..];
+            for e in oracle::justice(&r, ClauseKind::EnvJustice) {
+                if !lp.iter().any(|s| e.holds(s, s)) {
+                    return Err("an assumption never holds in the loop".into());
+                }
+            }
+            let js = oracle::justice(&r, ClauseKind::SysJustice);
+            let j = js.get(*starved).ok_or("starved guarantee out of range")?;
+            if lp.iter().any(|s| j.holds(s, s)) {
+                return Err("the starved guarantee holds in the loop".into());
+            }
+            Ok(())
+        }
+        PlayEnd::DeadEnd { env } => {
+            if !holds(ClauseKind::EnvSafety, last, env) {
+                return Err("the environment's last move is illegal".into());
+            }
+            if (0..space.ny).any(|y| holds(ClauseKind::SysSafety, last, &with_sys(env, y))) {
+                return Err("the system has a legal move at the dead end".into());
+            }
+            Ok(())
+        }
+        PlayEnd::NoInitialOutput => unreachable!(),
+        PlayEnd::Truncated => Err("the play was truncated".into()),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Golden cores
+
+#[test]
+fn paper_actuator_core_is_r1_to_r4() {
+    let text =
+        std::fs::read_to_string(root().join("examples/specs/example1_actuator_paper.gr1")).unwrap();
+    let spec = spec_of(&text);
+    let core = core_of(&spec);
+    assert_eq!(core.core_labels(&spec), ["r1", "r2", "r3", "r4"]);
+    check_core(&spec, &core).unwrap();
+    check_play(&spec, &core).unwrap();
+    // The system arms (r2), then AUTO (r3) and RTL (r4) are both due and r1 forbids both.
+    let PlayEnd::DeadEnd { .. } = core.play.as_ref().unwrap().end else {
+        panic!("expected a dead end: {:?}", core.play)
+    };
+    let dead: Vec<String> = core
+        .dead_end
+        .iter()
+        .map(|&i| spec.clauses[i].display_name())
+        .collect();
+    assert_eq!(dead, ["r1", "r3", "r4"]);
+    let diags = core.diagnostics(&spec);
+    assert_eq!(diags.len(), 5);
+    assert!(diags[0]
+        .message
+        .contains("`ActuatorPaper` is unrealizable: these 4 guarantees conflict"));
+    let rendered: String = diags.iter().map(|d| d.render("paper.gr1", &text)).collect();
+    assert!(
+        rendered.contains("paper.gr1:16:9: error: `r1` (safety guarantee)"),
+        "{rendered}"
+    );
+    assert!(rendered.contains("how the environment wins"), "{rendered}");
+    assert!(
+        rendered.contains("| Start "),
+        "values as written: {rendered}"
+    );
+}
+
+#[test]
+fn paper_actuator_slugs_core_cites_lines() {
+    let text = shared("example1_actuator_paper.structuredslugs");
+    let spec = slugs_spec(&text);
+    let core = core_of(&spec);
+    assert_eq!(
+        core_lines(&spec, &text, &core),
+        [
+            "!(mode_auto' & mode_RTL')",
+            "(TAKEOFF & !armed) -> armed'",
+            "(AUTO & armed & !NoflyZone) -> mode_auto'",
+            "Mnt_WPclearAttack -> mode_RTL'",
+        ]
+    );
+    check_play(&spec, &core).unwrap();
+}
+
+#[test]
+fn latched_abort_core_is_latch_motion_and_a_patrol_goal() {
+    let text = shared("example1_unrealizable_latched.structuredslugs");
+    let spec = slugs_spec(&text);
+    let core = core_of(&spec);
+    let lines = core_lines(&spec, &text, &core);
+    assert!(
+        lines.contains(&"mode_RTL' <-> (mode_RTL | Mnt_WPclearAttack)".to_string()),
+        "{lines:?}"
+    );
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.starts_with("mode_RTL -> ((StartZone -> StartZone')")),
+        "{lines:?}"
+    );
+    let goals: Vec<usize> = core
+        .guarantees
+        .iter()
+        .copied()
+        .filter(|&i| spec.clauses[i].kind == ClauseKind::SysJustice)
+        .collect();
+    assert_eq!(goals.len(), 1, "{lines:?}");
+    // The only other clause: the zones' mutual exclusion, without which the RTL motion can
+    // be met by leaving the zone bits ambiguous.
+    assert_eq!(lines.len(), 4, "{lines:?}");
+    assert!(
+        lines.iter().any(|l| l.starts_with("(StartZone' & !p1'")),
+        "{lines:?}"
+    );
+    // The environment raises the alarm and starves that goal forever.
+    let play = core.play.as_ref().unwrap();
+    assert!(matches!(play.end, PlayEnd::Loop { .. }), "{play:?}");
+    assert_eq!(core.starved, Some(goals[0]));
+    check_play(&spec, &core).unwrap();
+}
+
+#[test]
+fn unlatched_rtl_core_has_the_alarm_following_rtl() {
+    let text = shared("example1_unrealizable_gf.structuredslugs");
+    let spec = slugs_spec(&text);
+    let core = core_of(&spec);
+    let lines = core_lines(&spec, &text, &core);
+    assert!(
+        lines.contains(&"mode_RTL' <-> Mnt_WPclearAttack".to_string()),
+        "{lines:?}"
+    );
+    check_play(&spec, &core).unwrap();
+}
+
+/// Replaces exactly one occurrence of `from`.
+fn mutate(text: &str, from: &str, to: &str) -> String {
+    assert_eq!(text.matches(from).count(), 1, "mutation target {from:?}");
+    text.replacen(from, to, 1)
+}
+
+#[test]
+fn table_3_4_mutations_have_the_expected_cores() {
+    let base = shared("example1_actuator.structuredslugs");
+    let takeoff = "TAKEOFF | armed | mode_RTL\n";
+    let r2 = "(TAKEOFF & !armed & !mode_RTL) -> armed'";
+    let r3 = "(AUTO & armed & !Mnt_WPclearAttack & !mode_RTL) -> mode_auto'";
+    // (mutation, a clause the core must contain, clauses it must not contain)
+    let cases: [(&str, String, &str); 4] = [
+        (
+            "take-off assumption removed",
+            mutate(&base, takeoff, ""),
+            // Without GF takeoff the system can never leave the ground: a patrol goal and
+            // the rule that the system does not arm on its own.
+            "armed' -> (armed | TAKEOFF)",
+        ),
+        (
+            "R2 without !mode_RTL",
+            mutate(&base, r2, "(TAKEOFF & !armed) -> armed'"),
+            "(TAKEOFF & !armed) -> armed'",
+        ),
+        (
+            "R3 without !mode_RTL",
+            mutate(
+                &base,
+                r3,
+                "(AUTO & armed & !Mnt_WPclearAttack) -> mode_auto'",
+            ),
+            "(AUTO & armed & !Mnt_WPclearAttack) -> mode_auto'",
+        ),
+        (
+            "R3 in the paper's form",
+            mutate(&base, r3, "(AUTO & armed) -> mode_auto'"),
+            "(AUTO & armed) -> mode_auto'",
+        ),
+    ];
+    for (what, text, must) in cases {
+        let spec = slugs_spec(&text);
+        let core = core_of(&spec);
+        let lines = core_lines(&spec, &text, &core);
+        assert!(lines.contains(&must.to_string()), "{what}: {lines:?}");
+        // Never the unrelated display/priority clauses: every core clause is needed, which
+        // the oracle confirms on these small games.
+        check_core(&spec, &core).unwrap_or_else(|e| panic!("{what}: {e}"));
+        check_play(&spec, &core).unwrap_or_else(|e| panic!("{what}: {e}"));
+    }
+}
+
+#[test]
+fn realizable_specs_have_no_core() {
+    let text =
+        std::fs::read_to_string(root().join("examples/specs/example1_actuator.gr1")).unwrap();
+    let spec = spec_of(&text);
+    assert!(
+        explain::unrealizable_core(&spec, &ExplainOptions::default())
+            .unwrap()
+            .is_none()
+    );
+}
+
+#[test]
+fn repaired_actuator_needs_its_operator_assumptions() {
+    let text =
+        std::fs::read_to_string(root().join("examples/specs/example1_actuator.gr1")).unwrap();
+    let spec = spec_of(&text);
+    let a = explain::assumption_core(&spec, &ExplainOptions::default())
+        .unwrap()
+        .expect("realizable");
+    let names: Vec<String> = a
+        .needed
+        .iter()
+        .map(|&i| spec.clauses[i].display_name())
+        .collect();
+    assert!(names.contains(&"op_takeoff".to_string()), "{names:?}");
+    // Each needed assumption is needed: without it the spec is unrealizable (oracle).
+    for &i in &a.needed {
+        let keep: Vec<bool> = (0..spec.clauses.len())
+            .map(|k| {
+                k != i
+                    && (!spec.clauses[k].kind.is_env()
+                        || spec.clauses[k].generated
+                        || a.needed.contains(&k))
+            })
+            .collect();
+        assert!(!oracle::solve(&restricted(&spec, &keep)).unwrap().realizable);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Sanity checks
+
+fn findings(text: &str) -> Vec<(String, String)> {
+    let spec = spec_of(text);
+    let r = explain::explain(&spec, &ExplainOptions::default()).unwrap();
+    assert!(r.skipped.is_empty(), "{:?}", r.skipped);
+    r.findings
+        .iter()
+        .map(|f| (f.kind.to_string(), f.message.clone()))
+        .collect()
+}
+
+fn has(fs: &[(String, String)], kind: &str, text: &str) -> bool {
+    fs.iter().any(|(k, m)| k == kind && m.contains(text))
+}
+
+#[test]
+fn clean_spec_has_no_findings() {
+    let fs = findings(
+        "machine M { env { x: bool } sys { y: bool }
+           assume { a: infinitely_often x; }
+           guarantee { g: always next(y) <-> next(x); l: infinitely_often y; } }",
+    );
+    assert!(fs.is_empty(), "{fs:?}");
+}
+
+#[test]
+fn unsatisfiable_initial_assumptions() {
+    let fs = findings(
+        "machine M { env { x: bool } sys { y: bool }
+           assume { a1: init x; a2: init !x; }
+           guarantee { g: always y; } }",
+    );
+    assert!(
+        has(&fs, "init_assumptions_unsatisfiable", "`a1`, `a2`"),
+        "{fs:?}"
+    );
+}
+
+#[test]
+fn no_initial_output_names_the_initial_guarantees() {
+    let fs = findings(
+        "machine M { env { x: bool } sys { y: bool, z: bool }
+           guarantee { g1: init y <-> x; g2: init !y; g3: init z; } }",
+    );
+    assert!(has(&fs, "no_initial_output", "`g1`, `g2`"), "{fs:?}");
+    assert!(!has(&fs, "no_initial_output", "`g3`"), "{fs:?}");
+}
+
+#[test]
+fn reachable_deadlock() {
+    let fs = findings(
+        "machine M { env { x: bool } sys { y: bool, c: 0..=2 }
+           guarantee {
+             init c == 0;
+             count: always next(c) == min(c + 1, 2);
+             d1: always c == 2 & next(x) -> next(y);
+             d2: always c == 2 & next(x) -> !next(y);
+           } }",
+    );
+    assert!(has(&fs, "deadlock", "`d1`, `d2`"), "{fs:?}");
+}
+
+#[test]
+fn unreachable_deadlock_is_not_reported() {
+    let fs = findings(
+        "machine M { env { x: bool } sys { y: bool, c: 0..=2 }
+           guarantee {
+             init c == 0;
+             count: always next(c) == c;
+             d1: always c == 2 & next(x) -> next(y);
+             d2: always c == 2 & next(x) -> !next(y);
+           } }",
+    );
+    assert!(!fs.iter().any(|(k, _)| k == "deadlock"), "{fs:?}");
+}
+
+#[test]
+fn assumption_that_never_holds() {
+    let fs = findings(
+        "machine M { env { x: bool } sys { y: bool }
+           assume { never: infinitely_often x & !x; }
+           guarantee { g: infinitely_often y; } }",
+    );
+    assert!(has(&fs, "assumption_never_holds", "`never`"), "{fs:?}");
+}
+
+#[test]
+fn assumptions_that_cannot_hold_together() {
+    let fs = findings(
+        "machine M { env { x: bool } sys { y: bool }
+           assume { i: init !x; stay: always !next(x); go: infinitely_often x; }
+           guarantee { g: infinitely_often y; } }",
+    );
+    // `i` is not needed: `stay` already forbids `x` after the first step.
+    assert!(
+        has(&fs, "assumptions_unsatisfiable", "(`stay`, `go`)"),
+        "{fs:?}"
+    );
+}
+
+#[test]
+fn implied_guarantees() {
+    let fs = findings(
+        "machine M { env { x: bool } sys { y: bool, z: bool }
+           guarantee {
+             a: always next(y) <-> next(x);
+             b: always next(z) -> next(y);
+             c: always next(z) & next(x) -> next(y);
+             l1: infinitely_often y & z;
+             l2: infinitely_often y;
+           } }",
+    );
+    assert!(has(&fs, "implied_guarantee", "`c` follows from"), "{fs:?}");
+    assert!(
+        has(&fs, "implied_guarantee", "`l2` follows from `l1`"),
+        "{fs:?}"
+    );
+    assert!(!has(&fs, "implied_guarantee", "guarantee `a`"), "{fs:?}");
+    assert!(!has(&fs, "implied_guarantee", "guarantee `b`"), "{fs:?}");
+    assert!(!has(&fs, "implied_guarantee", "`l1` follows"), "{fs:?}");
+}
+
+#[test]
+fn equivalent_guarantees_keep_the_first() {
+    let fs = findings(
+        "machine M { env { x: bool } sys { y: bool }
+           guarantee { first: always next(y) <-> next(x); second: always next(x) <-> next(y); } }",
+    );
+    assert!(
+        has(&fs, "implied_guarantee", "`second` follows from `first`"),
+        "{fs:?}"
+    );
+    assert!(!has(&fs, "implied_guarantee", "`first` follows"), "{fs:?}");
+}
+
+#[test]
+fn not_well_separated() {
+    // The environment must answer a request infinitely often, but the system may stop
+    // requesting: it can falsify `answered` and win vacuously.
+    let fs = findings(
+        "machine M { env { ack: bool } sys { req: bool }
+           assume { only_on_req: always next(ack) -> req; answered: infinitely_often ack; }
+           guarantee { l: infinitely_often req; } }",
+    );
+    assert!(
+        has(&fs, "not_well_separated", "from an initial state"),
+        "{fs:?}"
+    );
+    assert!(has(&fs, "falsifiable_assumption", "`answered`"), "{fs:?}");
+}
+
+#[test]
+fn free_monitor_alarm() {
+    let free = findings(
+        "monitor M { env { attack: bool } sys { alarm: bool }
+           guarantee { raise: always next(attack) -> next(alarm); } }",
+    );
+    assert!(has(&free, "free_alarm", "`alarm`"), "{free:?}");
+    let pinned = findings(
+        "monitor M { env { attack: bool } sys { alarm: bool }
+           guarantee { raise: always next(alarm) <-> next(attack); } }",
+    );
+    assert!(!pinned.iter().any(|(k, _)| k == "free_alarm"), "{pinned:?}");
+}
+
+#[test]
+fn example1_monitor_alarm_is_determined() {
+    let text = std::fs::read_to_string(root().join("examples/specs/example1_monitor.gr1")).unwrap();
+    let spec = spec_of(&text);
+    let r = explain::explain(&spec, &ExplainOptions::default()).unwrap();
+    assert!(
+        !r.findings.iter().any(|f| f.kind == "free_alarm"),
+        "{:?}",
+        r.findings
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Random specs against the oracle
+
+/// Cores and plays of one random spec: checked when it is unrealizable; and the
+/// environment's region is the complement of the system's in every case.
+fn check_random(text: &str) -> Result<(), String> {
+    let spec = spec_of(text);
+    let o = oracle::solve(&spec)?;
+    // The environment's region is the complement of the system's (oracle).
+    let (game, _) = uas_spec::solve_spec(&spec).map_err(|e| e.to_string())?;
+    let cs = CounterStrategy::new(&game, None).map_err(|e| e.to_string())?;
+    for s in 0..o.win.len() {
+        let vals = o.space.values(s);
+        let a: Vec<_> = (0..vals.len())
+            .flat_map(|v| game.encode_value(v, false, vals[v]))
+            .collect();
+        if cs.winning().restrict(&a).is_true() == o.win[s] {
+            return Err(format!(
+                "environment region wrong at {}: oracle says the system {} there\n{text}",
+                oracle::show(&spec, &vals),
+                if o.win[s] { "wins" } else { "loses" }
+            ));
+        }
+    }
+    let core =
+        explain::unrealizable_core(&spec, &ExplainOptions::default()).map_err(|e| e.to_string())?;
+    match (o.realizable, core) {
+        (true, None) => Ok(()),
+        (true, Some(_)) => Err(format!("a core for a realizable spec\n{text}")),
+        (false, None) => Err(format!("no core for an unrealizable spec\n{text}")),
+        (false, Some(core)) => {
+            check_core(&spec, &core).map_err(|e| format!("{e}\n{text}"))?;
+            check_play(&spec, &core).map_err(|e| format!("play: {e}\n{core:?}\n{text}"))
+        }
+    }
+}
+
+#[test]
+fn fixed_sample_of_random_specs() {
+    let mut seed = 0xc0de;
+    for k in 0..100 {
+        let data: Vec<u32> = (0..CHOICES).map(|_| splitmix(&mut seed) as u32).collect();
+        let text = gen_spec_with(&data, k % 2 == 1);
+        check_random(&text).unwrap_or_else(|e| panic!("{e}"));
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: std::env::var("SOUNDNESS_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(100),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn cores_and_plays_agree_with_the_oracle(
+        data in proptest::collection::vec(any::<u32>(), CHOICES),
+        rich in any::<bool>(),
+    ) {
+        let text = gen_spec_with(&data, rich);
+        if let Err(e) = check_random(&text) {
+            return Err(TestCaseError::fail(e));
+        }
+    }
+}
