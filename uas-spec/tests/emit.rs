@@ -1,0 +1,250 @@
+//! The code generator of `gr1!`: expansion snapshots (prettyplease-formatted, with insta), the
+//! symbolic table against the engine (through `uas-runtime`'s evaluator), and the cache.
+
+use proc_macro2::TokenStream;
+use std::str::FromStr;
+use uas_runtime::table::{Bit, Choice, Goal, Node, Table};
+use uas_spec::core::{ClauseKind, Owner, Spec};
+use uas_spec::emit::TableModel;
+use uas_spec::expand::{self, CacheUse, ExpandOptions};
+use uas_spec::strategy::Symbolic;
+
+fn pretty(tokens: TokenStream) -> String {
+    let file: syn::File = syn::parse2(tokens).expect("the expansion is valid Rust");
+    prettyplease::unparse(&file)
+}
+
+fn expand_text(src: &str) -> String {
+    let opts = ExpandOptions::default();
+    let e = expand::expand_with(TokenStream::from_str(src).unwrap(), &opts);
+    pretty(e.tokens)
+}
+
+#[test]
+fn snapshot_explicit_machine() {
+    insta::assert_snapshot!(expand_text(
+        r#"
+        /// Copies its input.
+        pub machine Echo {
+            enum Mode { Idle, Busy }
+            env { a: bool, level: 0..=2 }
+            sys { b: bool, mode: Mode }
+            assume { calm: always next(level) <= level + 1; }
+            guarantee {
+                always next(b) <-> next(a);
+                always next(mode) == Mode::Busy <-> next(level) == 2;
+            }
+        }
+        "#
+    ));
+}
+
+#[test]
+fn snapshot_symbolic_machine() {
+    insta::assert_snapshot!(expand_text(
+        r#"
+        #[gr1(strategy = "symbolic")]
+        machine Toggle {
+            env { go: bool }
+            sys { on: -1..=1 }
+            assume { init !go; slow: always go -> !next(go); }
+            guarantee {
+                init on == -1;
+                always go -> next(on) != on;
+                up: infinitely_often on == 1;
+            }
+        }
+        "#
+    ));
+}
+
+#[test]
+fn snapshot_stub_after_an_error() {
+    insta::assert_snapshot!(expand_text(
+        r#"
+        machine Broken {
+            enum Zone { Home, Field }
+            env { a: bool, n: 0..=4 }
+            sys { zone: Zone }
+            guarantee { always next(zone) == Home <-> c; }
+        }
+        "#
+    ));
+}
+
+#[test]
+fn snapshot_expected_unrealizable() {
+    insta::assert_snapshot!(expand_text(
+        r#"
+        #[gr1(expect = "unrealizable", export = "gr1")]
+        machine Conflict {
+            env { a: bool }
+            sys { b: bool }
+            guarantee { on: always next(b); off: always a -> !next(b); }
+        }
+        "#
+    ));
+}
+
+fn actuator() -> Spec {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../examples/specs/example1_actuator.gr1"
+    ))
+    .unwrap();
+    uas_spec::check::check_str(&text).unwrap().specs.remove(0)
+}
+
+/// The emitter's table, in `uas-runtime`'s types (what the emitted tokens spell out).
+struct Owned {
+    nodes: Vec<Node>,
+    bits: Vec<Bit>,
+    init: Vec<Choice>,
+    chains: Vec<Vec<Choice>>,
+    model: TableModel,
+}
+
+impl Owned {
+    fn new(model: TableModel) -> Owned {
+        let choice = |c: &(u16, u32)| Choice {
+            bit: c.0,
+            root: c.1,
+        };
+        Owned {
+            nodes: model
+                .nodes
+                .iter()
+                .map(|&(var, lo, hi)| Node { var, lo, hi })
+                .collect(),
+            bits: model
+                .bits
+                .iter()
+                .map(|&(var, next, shift)| Bit { var, next, shift })
+                .collect(),
+            init: model.init.iter().map(choice).collect(),
+            chains: model
+                .goals
+                .iter()
+                .map(|g| g.choices.iter().map(choice).collect())
+                .collect(),
+            model,
+        }
+    }
+}
+
+/// Plays the runtime evaluator on the emitter's table of the Example 1 actuator against random
+/// inputs: every move must satisfy every guarantee (by the reference semantics `Expr::eval`),
+/// stay in the engine's winning region, and the goal counter must cycle.
+#[test]
+fn symbolic_table_agrees_with_the_engine() {
+    let spec = actuator();
+    let (game, sol) = uas_spec::solve_spec(&spec).unwrap();
+    let sym = Symbolic::new(&game, &sol, spec.init).unwrap();
+    let owned = Owned::new(TableModel::build(&spec, &sym).unwrap());
+    let goals: Vec<Goal<'_>> = owned
+        .model
+        .goals
+        .iter()
+        .zip(&owned.chains)
+        .map(|(g, c)| Goal {
+            allowed: g.allowed,
+            advance: g.advance,
+            choices: c,
+        })
+        .collect();
+    let table = Table {
+        nodes: &owned.nodes,
+        bits: &owned.bits,
+        init_allowed: owned.model.init_allowed,
+        init: &owned.init,
+        goals: &goals,
+    };
+    let n = spec.vars.len();
+    let env: Vec<usize> = spec.vars_of(Owner::Env).map(|(v, _)| v).collect();
+    let vals = |codes: &[u32]| -> Vec<i64> { codes.iter().map(|c| *c as i64).collect() };
+    let in_winning = |codes: &[u32]| {
+        let a: Vec<_> = (0..n)
+            .flat_map(|v| game.encode_value(v, false, codes[v] as i64 + game.offsets[v]))
+            .collect();
+        sym.winning.restrict(&a).is_true()
+    };
+    // Every variable of the actuator starts at 0, so codes are values.
+    assert!(game.offsets.iter().all(|o| *o == 0));
+    let mut codes = vec![0u32; n];
+    assert!(table.initial(&mut codes));
+    let init_ok = spec
+        .clauses_of(ClauseKind::SysInit)
+        .all(|(_, c)| c.expr.holds(&vals(&codes), &vals(&codes)));
+    assert!(init_ok && in_winning(&codes));
+    let mut goal = 0;
+    let mut advanced = vec![0usize; table.goals.len()];
+    let mut seed = 0x5eed_u64;
+    for _ in 0..5000 {
+        let mut next = codes.clone();
+        for &v in &env {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            next[v] = (seed >> 20) as u32 & 1;
+        }
+        // Keep the attack alarm off most of the time so the patrol matters.
+        next[env[2]] &= ((seed >> 40) % 50 == 0) as u32;
+        let g = table.step(&codes, goal, &mut next).expect("a move");
+        for (_, c) in spec.clauses_of(ClauseKind::SysSafety) {
+            assert!(
+                c.expr.holds(&vals(&codes), &vals(&next)),
+                "{} broken",
+                c.display_name()
+            );
+        }
+        assert!(in_winning(&next));
+        if g != goal {
+            advanced[goal] += 1;
+        }
+        goal = g;
+        codes = next;
+        if codes[env[2]] == 1 {
+            // The alarm latches RTL; start again to keep patrolling.
+            codes = vec![0; n];
+            assert!(table.initial(&mut codes));
+            goal = 0;
+        }
+    }
+    assert!(
+        advanced.iter().all(|a| *a > 10),
+        "goals advanced {advanced:?}"
+    );
+}
+
+#[test]
+fn cache_hits_skip_synthesis() {
+    let dir = std::env::temp_dir().join(format!("uas-spec-cache-test-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let src = "machine CacheMe { env { a: bool } sys { b: bool } guarantee { always next(b) <-> next(a); } }";
+    let disk = ExpandOptions {
+        cache_dir: Some(dir.clone()),
+        ..Default::default()
+    };
+    let run = |o: &ExpandOptions| expand::expand_with(TokenStream::from_str(src).unwrap(), o);
+    let first = run(&disk);
+    assert_eq!(first.cache, CacheUse::Synthesized);
+    let second = run(&disk);
+    assert_eq!(second.cache, CacheUse::Disk);
+    assert_eq!(first.tokens.to_string(), second.tokens.to_string());
+    let memo = ExpandOptions {
+        memo: true,
+        ..Default::default()
+    };
+    assert_eq!(run(&memo).cache, CacheUse::Synthesized);
+    assert_eq!(run(&memo).cache, CacheUse::Memo);
+    // Without caches every expansion synthesizes.
+    assert_eq!(run(&ExpandOptions::default()).cache, CacheUse::Synthesized);
+    // Errors are never cached.
+    let bad = "machine Bad { env { a: bool } sys { b: bool } guarantee { always c; } }";
+    let e = expand::expand_with(TokenStream::from_str(bad).unwrap(), &disk);
+    assert_eq!(e.cache, CacheUse::Failed);
+    assert!(e.tokens.to_string().contains("compile_error"));
+    let files = std::fs::read_dir(&dir).unwrap().count();
+    assert_eq!(files, 1);
+    let _ = std::fs::remove_dir_all(&dir);
+}
