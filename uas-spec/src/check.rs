@@ -3,11 +3,15 @@
 //! Every problem is collected with its span and reported together. Desugaring happens here
 //! too because it needs the resolved names: `define`s are expanded at their use, `for`
 //! clauses are instantiated, `match`, `in` and `topology` become plain expressions, a
-//! `next` inside `infinitely_often` becomes a generated aux variable.
+//! `next` inside `infinitely_often` becomes a generated aux variable, and each past or
+//! bounded operator (`prev`, `once`, .., `pending_for`) becomes a generated memory variable
+//! with an initial and a step guarantee (see `PastOp`).
 //!
 //! The type rules: `next` in an assumption may only name env variables; an assumption's
 //! `init` may only name env variables; no `init` may use `next`; `next` does not nest;
-//! comparisons need operands of one type; `<`, `<=`, `>`, `>=`, `+`, `-` need integers.
+//! comparisons need operands of one type; `<`, `<=`, `>`, `>=`, `+`, `-` need integers; the
+//! arguments of past and bounded operators are booleans without `next`, their sample count a
+//! constant in `1..=65536`.
 
 use crate::ast::{self, BinOp, ClauseBody, ExprKind, Ident, MachineItem, TypeExpr, UnOp, VarKind};
 use crate::core::{self, ClauseKind, CmpOp, Domain, EnumType, Expr, InitSemantics, Owner, Spec};
@@ -1838,6 +1842,17 @@ impl Checker<'_> {
             return None;
         }
         let k = k?;
+        if self.ctx == Ctx::Free && !self.placeholders {
+            // A loop value or a sample count: constants, which an operator's value is not.
+            self.err(
+                span,
+                format!(
+                    "`{}` is not a constant: its value changes along the trace",
+                    op.name()
+                ),
+            );
+            return None;
+        }
         let at_step0 = matches!(self.ctx, Ctx::EnvInit | Ctx::SysInit);
         if in_next && at_step0 {
             self.err(span, "`next` cannot be used in an `init` clause");
@@ -1845,8 +1860,8 @@ impl Checker<'_> {
         }
         let value = match op.memory(k) {
             None => xs[0].clone(),
-            // In `init` clauses (and in a define checked on its own) the operator is read at
-            // step 0, where the memory has its initial value: no variable is needed.
+            // In `init` clauses the operator is read at step 0, where the memory has its
+            // initial value: no variable is needed (nor in a define checked on its own).
             Some((domain, init)) if at_step0 || self.ctx == Ctx::Free => {
                 let m = match domain {
                     Domain::Bool => Expr::Bool(init != 0),

@@ -884,6 +884,15 @@ fn bad_sample_counts() {
     error_at(&src, "n + 1", "must be a constant integer");
     let src = machine("    guarantee { always b -> held_for(a, true); }");
     error_at(&src, "true", "must be a constant integer");
+    // An operator's value is not a constant.
+    let src = machine("    guarantee { always b -> held_for(a, ite(prev(true), 1, 2)); }");
+    error_at(
+        &src,
+        "prev(true)",
+        "`prev` is not a constant: its value changes along the trace",
+    );
+    let src = machine("    guarantee { for v in [once(true)] { always b == v; } }");
+    error_at(&src, "once(true)", "`once` is not a constant");
     // Constant expressions, constants and loop values are fine.
     spec_of(&machine(
         "    const K = 2;\n    guarantee { for k in [1, K + 1] { always b -> held_for(a, k) & within_last(a, K - 1); } }",
