@@ -36,7 +36,7 @@ pub use controller::{AssumptionViolation, Controller, InitViolation};
 ///     pub machine Echo {
 ///         env { a: bool }
 ///         sys { b: bool }
-///         guarantee { always next(b) <-> next(a); }
+///         guarantee { init b <-> a; always next(b) <-> next(a); }
 ///     }
 /// }
 /// use uas_runtime::Controller;
@@ -46,3 +46,53 @@ pub use controller::{AssumptionViolation, Controller, InitViolation};
 /// ```
 #[cfg(feature = "macros")]
 pub use uas_spec_macros::gr1;
+
+/// The guide `docs/macro.md`; its examples run as doctests.
+#[cfg(all(doctest, feature = "macros"))]
+#[doc = include_str!("../../docs/macro.md")]
+pub struct MacroGuide;
+
+// Generated code compiled inside this `no_std` crate: it must need nothing from `std`.
+#[cfg(all(test, feature = "macros"))]
+extern crate self as uas_runtime;
+
+#[cfg(all(test, feature = "macros"))]
+mod no_std_expansion {
+    crate::gr1! {
+        machine Latch {
+            env { set: bool, level: -3..=3 }
+            sys { on: bool, copy: -3..=3 }
+            guarantee {
+                always next(on) <-> on | next(set);
+                always next(copy) == next(level);
+            }
+        }
+        #[gr1(strategy = "symbolic")]
+        machine LatchSymbolic {
+            env { set: bool }
+            sys { on: bool }
+            guarantee { always next(on) <-> on | next(set); }
+        }
+    }
+
+    #[test]
+    fn generated_code_builds_without_std() {
+        use crate::Bounded;
+        let level = Bounded::new(-2).unwrap();
+        let mut m = Latch::new();
+        // The first step starts the machine; only `init` clauses constrain that state.
+        m.step(&latch::Inputs {
+            set: false,
+            level: Bounded::MAX,
+        })
+        .unwrap();
+        let o = m.step(&latch::Inputs { set: false, level }).unwrap();
+        assert_eq!(o.copy.get(), -2);
+        let o = m.step(&latch::Inputs { set: true, level }).unwrap();
+        assert!(o.on);
+        let mut s = LatchSymbolic::new();
+        s.start(&latch_symbolic::Inputs { set: false }).unwrap();
+        assert!(s.step(&latch_symbolic::Inputs { set: true }).unwrap().on);
+        assert!(s.step(&latch_symbolic::Inputs { set: false }).unwrap().on);
+    }
+}

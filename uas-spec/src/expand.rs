@@ -242,8 +242,9 @@ fn engine_fingerprint() -> u128 {
 struct Source {
     /// The normalized text the cache key hashes.
     key: String,
-    /// The file, for `file = ".."`: its absolute path, text and the literal's span.
-    file: Option<(PathBuf, String, Span)>,
+    /// The file, for `file = ".."`: its path, its text, the literal's span and the path as
+    /// written.
+    file: Option<(PathBuf, String, Span, String)>,
     /// The inline tokens.
     tokens: TokenStream,
 }
@@ -299,7 +300,7 @@ impl Source {
         };
         Ok(Source {
             key: format!("file\n{}\n{text}", path.display()),
-            file: Some((path, text, span)),
+            file: Some((path, text, span, rel)),
             tokens: TokenStream::new(),
         })
     }
@@ -307,27 +308,26 @@ impl Source {
     /// Runs the pipeline; `true` if there was no error.
     fn synthesize(&self) -> (TokenStream, bool) {
         let parsed = match &self.file {
-            Some((_, text, _)) => crate::parse::parse_str(text),
+            Some((_, text, _, _)) => crate::parse::parse_str(text),
             None => crate::parse::parse_tokens(self.tokens.clone()),
         };
         let (mut diags, machines) = match parsed {
             Err(d) => (d.0, Vec::new()),
             Ok(file) => pipeline(&file),
         };
-        if let Some((path, text, span)) = &self.file {
+        if let Some((_, text, span, rel)) = &self.file {
             // Tokens of a file have no place in the user's code: point at the path literal
             // and say where in the file.
-            let shown = path.display().to_string();
             for d in &mut diags {
                 if d.is_error() {
-                    let msg = d.render(&shown, text);
+                    let msg = d.render(rel, text);
                     *d = Diagnostic::error(DiagSpan::from_pm(*span), msg.trim_end().to_string());
                 }
             }
         }
         let ok = !diags.iter().any(|d| d.is_error());
         let mut out = emit::compile_errors(&diags);
-        if let Some((path, _, _)) = &self.file {
+        if let Some((path, _, _, _)) = &self.file {
             let p = Literal::string(&path.display().to_string());
             out.extend(quote!(
                 const _: &str = ::core::include_str!(#p);

@@ -248,3 +248,30 @@ fn cache_hits_skip_synthesis() {
     assert_eq!(files, 1);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn file_form_errors_point_into_the_file() {
+    let opts = ExpandOptions {
+        manifest_dir: Some(env!("CARGO_MANIFEST_DIR").into()),
+        ..Default::default()
+    };
+    let input = r#"file = "../examples/specs/example1_actuator_paper.gr1""#;
+    let e = expand::expand_with(TokenStream::from_str(input).unwrap(), &opts);
+    assert_eq!(e.cache, CacheUse::Failed);
+    let text = e.tokens.to_string();
+    assert!(text.contains("include_str"), "{text}");
+    assert!(
+        text.contains("specification `ActuatorPaper` is unrealizable: these 4 guarantees conflict"),
+        "{text}"
+    );
+    assert!(
+        text.contains("\"../examples/specs/example1_actuator_paper.gr1:16:9: error: `r1`"),
+        "{text}"
+    );
+    // The stub keeps the user's code compiling.
+    assert!(text.contains("pub struct Inputs"), "{text}");
+    let ok = r#"file = "../examples/specs/example1_actuator.gr1""#;
+    let e = expand::expand_with(TokenStream::from_str(ok).unwrap(), &opts);
+    assert_eq!(e.cache, CacheUse::Synthesized);
+    pretty(e.tokens);
+}
