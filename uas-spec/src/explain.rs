@@ -271,35 +271,8 @@ fn core_play(
         .map(|(i, _)| i)
         .collect();
     let bank = solver.bank();
-    let conflict = |fixed: &[(BddVariable, bool)], kind: ClauseKind, extra: Bdd| -> Vec<usize> {
-        // A minimal set of kept clauses of `kind` with no output under `fixed`; generated
-        // definitions and domain constraints (in `extra`) always count.
-        let mut base = extra.restrict(fixed);
-        for (i, c) in spec.clauses.iter().enumerate() {
-            if keep[i] && c.kind == kind && c.generated {
-                base = base.and(&bank.clauses[i].restrict(fixed));
-            }
-        }
-        let cands: Vec<usize> = (0..spec.clauses.len())
-            .filter(|&i| keep[i] && spec.clauses[i].kind == kind && !spec.clauses[i].generated)
-            .collect();
-        let restricted: HashMap<usize, Bdd> = cands
-            .iter()
-            .map(|&i| (i, bank.clauses[i].restrict(fixed)))
-            .collect();
-        let mut found = ddmin::<()>(&cands, |s| {
-            let mut acc = base.clone();
-            for i in s {
-                acc = acc.and(&restricted[i]);
-                if acc.is_false() {
-                    return Ok(true);
-                }
-            }
-            Ok(acc.is_false())
-        })
-        .unwrap_or_default();
-        found.sort_unstable();
-        found
+    let conflict = |fixed: &[(BddVariable, bool)], kind: ClauseKind, extra: Bdd| {
+        conflict_clauses(spec, bank, &|i| keep[i], kind, fixed, extra)
     };
     let (starved, dead_end) = match &play.end {
         PlayEnd::Loop { starved, .. } => (justice.get(*starved).copied(), Vec::new()),
@@ -355,6 +328,29 @@ fn assumptions_with(solver: &mut SubsetSolver<'_>) -> Result<Option<AssumptionCo
         unneeded,
         checks: solver.checks,
     }))
+}
+
+/// The checks that need no fixpoint ([`sanity::Context::cheap_checks`]: initial conditions,
+/// deadlocks) on `game`, an encoding of all of `spec`'s clauses. A check that outgrows its
+/// node budget (at most 4M nodes) is skipped and named in the second list.
+pub fn cheap_checks(
+    spec: &Spec,
+    game: &Game,
+) -> Result<(Vec<sanity::Finding>, Vec<String>), EngineError> {
+    let eo = EncodeOptions {
+        node_limit: game.node_limit,
+        ..Default::default()
+    };
+    let bank = ClauseBdds::with_order(spec, &game.order, &eo)?;
+    let mut ctx = sanity::Context::new(spec, &bank, game).with_limit(game.node_limit.min(1 << 22));
+    match ctx.cheap_checks() {
+        Ok(f) => Ok((f, Vec::new())),
+        Err(crate::solve::SolveError::Cancelled) => Err(crate::solve::SolveError::Cancelled.into()),
+        Err(e) => Ok((
+            Vec::new(),
+            vec![format!("initial-condition and deadlock checks: {e}")],
+        )),
+    }
 }
 
 /// Everything `uas-spec explain` says about one machine.
@@ -775,6 +771,52 @@ pub fn render_table(spec: &Spec, steps: &[Vec<i64>], loop_start: Option<usize>) 
 }
 
 // ---- helpers shared by the submodules ------------------------------------------------------
+
+/// A minimal set of the clauses of `kind` with `keep(i)` that no values satisfy under the
+/// partial assignment `fixed` (empty if even all of them are satisfiable). Generated clauses
+/// of that kind and `extra` (domain constraints) always count and are not reported.
+pub(crate) fn conflict_clauses(
+    spec: &Spec,
+    bank: &ClauseBdds,
+    keep: &dyn Fn(usize) -> bool,
+    kind: ClauseKind,
+    fixed: &[(BddVariable, bool)],
+    extra: Bdd,
+) -> Vec<usize> {
+    let mut base = extra.restrict(fixed);
+    for (i, c) in spec.clauses.iter().enumerate() {
+        if keep(i) && c.kind == kind && c.generated {
+            base = base.and(&bank.clauses[i].restrict(fixed));
+        }
+    }
+    let cands: Vec<usize> = (0..spec.clauses.len())
+        .filter(|&i| keep(i) && spec.clauses[i].kind == kind && !spec.clauses[i].generated)
+        .collect();
+    let restricted: HashMap<usize, Bdd> = cands
+        .iter()
+        .map(|&i| (i, bank.clauses[i].restrict(fixed)))
+        .collect();
+    let mut acc = base.clone();
+    for b in restricted.values() {
+        acc = acc.and(b);
+    }
+    if !acc.is_false() {
+        return Vec::new();
+    }
+    let mut found = ddmin::<()>(&cands, |s| {
+        let mut acc = base.clone();
+        for i in s {
+            acc = acc.and(&restricted[i]);
+            if acc.is_false() {
+                return Ok(true);
+            }
+        }
+        Ok(acc.is_false())
+    })
+    .unwrap_or_default();
+    found.sort_unstable();
+    found
+}
 
 /// The BDD literals that fix the variables of `owner` (all if `None`) to `vals`.
 pub(crate) fn assignment(

@@ -156,6 +156,8 @@ enum Cmd {
         strategy: bool,
         #[arg(long, default_value = "auto")]
         order: String,
+        #[arg(long)]
+        core: Option<String>,
     },
 }
 
@@ -182,6 +184,11 @@ struct BenchArgs {
     /// Machine-readable output (one JSON object per line).
     #[arg(long)]
     json: bool,
+    /// Time the unrealizable core instead: drop the assumption with this label (the
+    /// families' `a2_0`: GF hready for AMBA, a receiver's answer for GenBuf) and find the
+    /// core of the now unrealizable spec.
+    #[arg(long, value_name = "LABEL", num_args = 0..=1, default_missing_value = "a2_0")]
+    core: Option<String>,
 }
 
 /// A failure with a message and exit code 2.
@@ -236,7 +243,8 @@ fn real_main() -> u8 {
             file,
             strategy,
             order,
-        } => cmd_bench_run(&family, n, file, strategy, &order),
+            core,
+        } => cmd_bench_run(&family, n, file, strategy, &order, core.as_deref()),
     };
     match r {
         Ok(code) => code,
@@ -489,6 +497,23 @@ fn cmd_check(c: &Common, with_core: bool) -> Result<u8, Failure> {
     let mut out = Vec::new();
     for spec in &loaded.specs {
         let run = run_spec(spec, &c.order, c.quiet)?;
+        let (findings, skipped) =
+            explain::cheap_checks(spec, &run.game).map_err(|e| engine_failure(spec, e))?;
+        if !c.quiet && !c.json {
+            eprint!(
+                "{}",
+                render_diags(
+                    &loaded,
+                    &findings
+                        .iter()
+                        .map(|f| f.diagnostic(spec))
+                        .collect::<Vec<_>>()
+                )
+            );
+            for s in &skipped {
+                eprintln!("{}: note: skipped {s}", loaded.shown);
+            }
+        }
         let core = if !run.sol.realizable && with_core {
             explain::unrealizable_core(spec, &explain_options(c, spec))
                 .map_err(|e| engine_failure(spec, e))?
@@ -506,6 +531,7 @@ fn cmd_check(c: &Common, with_core: bool) -> Result<u8, Failure> {
             if let Some(core) = &core {
                 j["unrealizable_core"] = core.to_json(spec);
             }
+            j["findings"] = findings.iter().map(|f| f.to_json(spec)).collect();
             out.push(j);
         } else {
             say!(
@@ -688,6 +714,7 @@ fn cmd_bench_run(
     file: Option<PathBuf>,
     strategy: bool,
     order: &str,
+    core: Option<&str>,
 ) -> Result<u8, Failure> {
     let (text, format, label) = match &file {
         Some(p) => {
@@ -713,6 +740,9 @@ fn cmd_bench_run(
             "{label}: error: the file declares no machine"
         )));
     };
+    if let Some(drop) = core {
+        return bench_core(spec, family, n, order, drop);
+    }
     let run = run_spec(spec, order, true)?;
     let mut j = stats_json(spec, &run);
     j["family"] = family.into();
@@ -726,6 +756,51 @@ fn cmd_bench_run(
         j["strategy_nodes"] = sym.stats().nodes.into();
     }
     j["peak_rss_mib"] = peak_rss_kib().map(|k| k as f64 / 1024.0).into();
+    say!("{}", serde_json::to_string(&j).unwrap());
+    Ok(0)
+}
+
+/// One core measurement: `spec` without the assumption labelled `drop`.
+fn bench_core(spec: &Spec, family: &str, n: usize, order: &str, drop: &str) -> Result<u8, Failure> {
+    let mut spec = spec.clone();
+    let before = spec.clauses.len();
+    spec.clauses
+        .retain(|c| !(c.kind.is_env() && c.label.as_deref() == Some(drop)));
+    if spec.clauses.len() == before {
+        return Err(Failure(format!(
+            "{}: error: no assumption labelled `{drop}`",
+            spec.name
+        )));
+    }
+    let opts = ExplainOptions {
+        order: order_of(order),
+        cancel: Some(encode_cancel()),
+        ..Default::default()
+    };
+    let t0 = Instant::now();
+    let core = explain::unrealizable_core(&spec, &opts).map_err(|e| engine_failure(&spec, e))?;
+    let total = t0.elapsed();
+    let guarantees = spec
+        .clauses
+        .iter()
+        .filter(|c| !c.kind.is_env() && !c.generated)
+        .count();
+    let mut j = serde_json::json!({
+        "family": family,
+        "n": n,
+        "dropped": drop,
+        "guarantees": guarantees,
+        "realizable": core.is_none(),
+        "total_seconds": total.as_secs_f64(),
+        "peak_rss_mib": peak_rss_kib().map(|k| k as f64 / 1024.0),
+    });
+    if let Some(c) = &core {
+        j["core_size"] = c.guarantees.len().into();
+        j["checks"] = c.checks.into();
+        j["core_seconds"] = c.core_time.as_secs_f64().into();
+        j["play_seconds"] = c.play_time.as_secs_f64().into();
+        j["play_steps"] = c.play.as_ref().map(|p| p.steps.len()).into();
+    }
     say!("{}", serde_json::to_string(&j).unwrap());
     Ok(0)
 }
@@ -767,7 +842,18 @@ fn cmd_bench(b: &BenchArgs) -> Result<u8, Failure> {
             }
         }
     }
-    if !b.json {
+    if !b.json && b.core.is_some() {
+        say!(
+            "{:<10} {:>5} {:>8} {:>12} {:>12} {:>10} {:>12}",
+            "family",
+            "n",
+            "guarant.",
+            "core [s]",
+            "play [s]",
+            "peak MiB",
+            "core size"
+        );
+    } else if !b.json {
         say!(
             "{:<10} {:>5} {:>8} {:>12} {:>12} {:>10} {:>12}",
             "family",
@@ -794,6 +880,9 @@ fn cmd_bench(b: &BenchArgs) -> Result<u8, Failure> {
         }
         if b.strategy {
             cmd.arg("--strategy");
+        }
+        if let Some(d) = &b.core {
+            cmd.arg("--core").arg(d);
         }
         cmd.stdout(std::process::Stdio::piped())
             .stderr(std::process::Stdio::piped());
@@ -829,6 +918,23 @@ fn cmd_bench(b: &BenchArgs) -> Result<u8, Failure> {
                 let j: serde_json::Value = serde_json::from_str(text.trim()).unwrap_or_default();
                 if b.json {
                     say!("{}", text.trim());
+                } else if b.core.is_some() {
+                    say!(
+                        "{:<10} {:>5} {:>8} {:>12.3} {:>12} {:>10.1} {:>12}",
+                        label,
+                        n,
+                        j["guarantees"],
+                        j["core_seconds"].as_f64().unwrap_or(f64::NAN),
+                        j["play_seconds"]
+                            .as_f64()
+                            .map(|s| format!("{s:.3}"))
+                            .unwrap_or("-".into()),
+                        j["peak_rss_mib"].as_f64().unwrap_or(f64::NAN),
+                        match (j["core_size"].as_u64(), j["checks"].as_u64()) {
+                            (Some(c), Some(k)) => format!("{c} ({k} checks)"),
+                            _ => "realizable".into(),
+                        }
+                    );
                 } else {
                     say!(
                         "{:<10} {:>5} {:>8} {:>12.3} {:>12} {:>10.1} {:>12}",

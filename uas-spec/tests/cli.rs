@@ -52,7 +52,15 @@ fn check_exit_codes_follow_the_verdict() {
     ]);
     assert_eq!(bad.status.code(), Some(1));
     assert!(stdout(&bad).contains("unrealizable"));
-    assert!(stdout(&bad).contains("the environment wins from the initial input"));
+    assert!(stdout(&bad).contains("these 4 guarantees conflict"));
+    let no_core = run(&[
+        "check",
+        "-q",
+        "--no-core",
+        &shared("example1_actuator_paper.structuredslugs"),
+    ]);
+    assert_eq!(no_core.status.code(), Some(1));
+    assert!(stdout(&no_core).contains("the environment wins from the initial input"));
     let gr1 = run(&[
         "check",
         "-q",
@@ -401,4 +409,118 @@ fn bench_reports_bad_files_instead_of_hanging() {
         .as_str()
         .unwrap()
         .contains("unknown name `u2999`"));
+}
+
+#[test]
+fn check_prints_the_core_at_its_clauses_and_the_play() {
+    let file = root().join("examples/specs/example1_actuator_paper.gr1");
+    let o = run(&["check", "-q", file.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let out = stdout(&o);
+    assert!(
+        out.contains("example1_actuator_paper.gr1:4:1: error: specification `ActuatorPaper` is unrealizable: these 4 guarantees conflict"),
+        "{out}"
+    );
+    for (line, label) in [(16, "r1"), (17, "r2"), (18, "r3"), (19, "r4")] {
+        assert!(
+            out.contains(&format!("example1_actuator_paper.gr1:{line}:9: error: `{label}` (safety guarantee) is part of the conflict")),
+            "{out}"
+        );
+    }
+    assert!(out.contains("how the environment wins"), "{out}");
+    assert!(
+        out.contains("then no output satisfies `r1`, `r3`, `r4`"),
+        "{out}"
+    );
+    // Structuredslugs: each line of a section is one clause, cited by its line.
+    let o = run(&[
+        "check",
+        "-q",
+        &shared("example1_unrealizable_latched.structuredslugs"),
+    ]);
+    let out = stdout(&o);
+    assert!(out.contains("example1_unrealizable_latched.structuredslugs:61:1: error: `safety guarantee at line 61`"), "{out}");
+}
+
+#[test]
+fn check_json_carries_the_core_and_the_play() {
+    let file = root().join("examples/specs/example1_actuator_paper.gr1");
+    let o = run(&["check", "--json", file.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let j: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let core = &j[0]["unrealizable_core"];
+    let names: Vec<&str> = core["core"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["r1", "r2", "r3", "r4"]);
+    assert_eq!(core["core"][0]["line"], 16);
+    assert_eq!(core["play"]["end"]["kind"], "dead_end");
+    assert_eq!(core["play"]["steps"][0]["sys"]["zone"], "Start");
+    assert_eq!(core["play"]["steps"][0]["env"]["takeoff"], false);
+}
+
+#[test]
+fn explain_gives_the_long_form() {
+    let good = root().join("examples/specs/example1_actuator.gr1");
+    let o = run(&["explain", "-q", good.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("Actuator: realizable"), "{out}");
+    assert!(
+        out.contains("the controller needs these assumptions: `op_takeoff`, `op_auto`"),
+        "{out}"
+    );
+    let bad = root().join("examples/specs/example1_actuator_paper.gr1");
+    let o = run(&["explain", "--json", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let j: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(j[0]["realizable"], false);
+    assert_eq!(
+        j[0]["unrealizable_core"]["core"].as_array().unwrap().len(),
+        4
+    );
+    assert!(j[0]["findings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|f| f["kind"] == "forced_deadlock"));
+}
+
+#[test]
+fn check_reports_cheap_findings_before_the_verdict() {
+    let p = tmp(
+        "deadlock.gr1",
+        "machine M { env { x: bool } sys { y: bool, c: 0..=2 }
+           guarantee {
+             init c == 0;
+             count: always next(c) == min(c + 1, 2);
+             d1: always c == 2 & next(x) -> next(y);
+             d2: always c == 2 & next(x) -> !next(y);
+           } }",
+    );
+    let o = run(&["check", p.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert!(
+        err.contains("deadlock.gr1:5:14: error: the environment can force a deadlock: after 2 steps no output satisfies `d1`, `d2`"),
+        "{err}"
+    );
+    assert!(err.contains("`d1`, `d2`"), "{err}");
+    // The controller avoids the deadlock only by never reaching c = 2, which it cannot.
+    assert_eq!(o.status.code(), Some(1));
+}
+
+#[test]
+fn bench_times_the_core_of_a_family_without_an_assumption() {
+    let o = run(&[
+        "bench", "--core", "--family", "amba", "--sizes", "2", "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    assert_eq!(j["dropped"], "a2_0");
+    assert_eq!(j["realizable"], false);
+    assert!(j["core_size"].as_u64().unwrap() >= 2, "{j}");
+    assert!(j["checks"].as_u64().unwrap() > 0, "{j}");
 }

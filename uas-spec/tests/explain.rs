@@ -446,7 +446,30 @@ fn reachable_deadlock() {
              d2: always c == 2 & next(x) -> !next(y);
            } }",
     );
+    assert!(
+        has(
+            &fs,
+            "forced_deadlock",
+            "after 2 steps no output satisfies `d1`, `d2`"
+        ),
+        "{fs:?}"
+    );
+}
+
+#[test]
+fn avoidable_deadlock_is_a_warning() {
+    // The system may count up to 2, where `x` leaves it no move, but it need not.
+    let fs = findings(
+        "machine M { env { x: bool } sys { y: bool, c: 0..=2 }
+           guarantee {
+             init c == 0;
+             count: always next(c) == c | next(c) == c + 1;
+             d1: always c == 2 & next(x) -> next(y);
+             d2: always c == 2 & next(x) -> !next(y);
+           } }",
+    );
     assert!(has(&fs, "deadlock", "`d1`, `d2`"), "{fs:?}");
+    assert!(!fs.iter().any(|(k, _)| k == "forced_deadlock"), "{fs:?}");
 }
 
 #[test]
@@ -585,6 +608,19 @@ fn check_random(text: &str) -> Result<(), String> {
                 "environment region wrong at {}: oracle says the system {} there\n{text}",
                 oracle::show(&spec, &vals),
                 if o.win[s] { "wins" } else { "loses" }
+            ));
+        }
+    }
+    // A cheap check that says "unrealizable" must be right.
+    let (findings, _) = explain::cheap_checks(&spec, &game).map_err(|e| e.to_string())?;
+    if let Some(f) = findings
+        .iter()
+        .find(|f| f.severity == uas_spec::diag::Severity::Error)
+    {
+        if o.realizable {
+            return Err(format!(
+                "`{}` on a realizable spec: {}\n{text}",
+                f.kind, f.message
             ));
         }
     }

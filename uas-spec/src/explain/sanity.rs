@@ -6,8 +6,13 @@
 //!   controller wins vacuously;
 //! * `no_initial_output`: for some allowed initial input no initial output satisfies the
 //!   initial guarantees (the spec is unrealizable; no fixpoint needed);
-//! * `deadlock`: a reachable state and an allowed input after which no output satisfies the
-//!   safety guarantees (a controller must steer clear of it).
+//! * `forced_deadlock`: the environment can force, from the initial states, a state and an
+//!   input after which no output satisfies the safety guarantees (the spec is unrealizable;
+//!   found by the environment's attractor, with the play and the conflicting guarantees);
+//! * `deadlock`: otherwise, a reachable state and an allowed input after which no output satisfies the
+//!   safety guarantees, while other inputs leave the system a move (a controller must steer
+//!   clear of the state; states with no move after any input are what a guarantee on the
+//!   current state forbids, and are not reported).
 //!
 //! Vacuity:
 //! * `assumption_never_holds`: an assumption that is false everywhere;
@@ -20,12 +25,13 @@
 //!   situation, so that a synthesized monitor may raise it with no cause.
 //!
 //! Well-separation (Maoz and Ringert, FSE 2016):
-//! * `not_well_separated`: from an initial (or a reachable) state the system can force the
-//!   environment to violate its assumptions, so a controller may "win" by doing that instead
+//! * `not_well_separated`: for an allowed initial input the system has an allowed initial
+//!   output from which it can force the environment to violate its assumptions, so a controller may "win" by doing that instead
 //!   of meeting its guarantees; reported for the assumptions as a whole and for each liveness
 //!   assumption and the safety assumptions separately (`falsifiable_assumption`).
 
-use super::{assignment, ddmin, pick_close, plain_value};
+use super::counter::{CounterStrategy, PlayEnd};
+use super::{assignment, conflict_clauses, ddmin, pick_close, plain_value, render_table};
 use crate::core::{ClauseKind, InitSemantics, Owner, Spec};
 use crate::diag::{Diagnostic, Severity, Span};
 use crate::encode::{ClauseBdds, Game};
@@ -157,6 +163,12 @@ impl<'a> Context<'a> {
         }
     }
 
+    /// The same context with a smaller node budget.
+    pub fn with_limit(mut self, limit: usize) -> Self {
+        self.limit = limit;
+        self
+    }
+
     fn clauses(&self, kind: ClauseKind) -> Vec<usize> {
         self.spec
             .clauses_of(kind)
@@ -273,30 +285,14 @@ impl<'a> Context<'a> {
         if spec.init != InitSemantics::All && !stuck.is_false() {
             if let Some(x0) = pick_close(g, spec, &stuck, Owner::Env, false, &self.lo, &[]) {
                 let xa = assignment(g, spec, &x0, false, Some(Owner::Env));
-                let base = self
-                    .bank
-                    .domain(Owner::Sys, false)
-                    .and(&self.generated(ClauseKind::SysInit))
-                    .restrict(&xa);
-                let cands = self.clauses(ClauseKind::SysInit);
-                let restricted: Vec<(usize, Bdd)> = cands
-                    .iter()
-                    .map(|&i| (i, self.bank.clauses[i].restrict(&xa)))
-                    .collect();
-                let mut core = ddmin::<()>(&cands, |s| {
-                    let mut acc = base.clone();
-                    for i in s {
-                        let b = &restricted
-                            .iter()
-                            .find(|(k, _)| k == i)
-                            .expect("a candidate")
-                            .1;
-                        acc = acc.and(b);
-                    }
-                    Ok(acc.is_false())
-                })
-                .unwrap_or_default();
-                core.sort_unstable();
+                let core = conflict_clauses(
+                    spec,
+                    self.bank,
+                    &|_| true,
+                    ClauseKind::SysInit,
+                    &xa,
+                    self.bank.domain(Owner::Sys, false),
+                );
                 out.push(
                     Finding::new(
                         spec,
@@ -338,9 +334,62 @@ impl<'a> Context<'a> {
                 core,
             ));
         }
-        // Deadlocks: ∃x'. ρe ∧ ¬∃y'. ρs, in a reachable state.
+        // Can the environment force a state where no output satisfies the safety
+        // guarantees? That is the first level of its counter-strategy with every liveness
+        // set `true`: an attractor, cheap next to the game.
+        let mut safety_game = g.clone();
+        safety_game.sys_justice = vec![g.vars.mk_true()];
+        safety_game.env_justice = vec![g.vars.mk_true()];
+        let cs = CounterStrategy::until(&safety_game, None, |w| {
+            CounterStrategy::wins_initially(&safety_game, spec.init, w)
+        })?;
+        if CounterStrategy::wins_initially(&safety_game, spec.init, cs.winning()) {
+            if let Ok(play) = cs.play(spec, spec.init, 10_000) {
+                if let PlayEnd::DeadEnd { env } = &play.end {
+                    let last = play.steps.last().expect("a play has a step");
+                    let mut fixed = assignment(g, spec, last, false, None);
+                    fixed.extend(assignment(g, spec, env, true, Some(Owner::Env)));
+                    let core = conflict_clauses(
+                        spec,
+                        self.bank,
+                        &|_| true,
+                        ClauseKind::SysSafety,
+                        &fixed,
+                        self.bank.domain(Owner::Sys, true),
+                    );
+                    let n = play.steps.len() - 1;
+                    out.push(
+                        Finding::new(
+                            spec,
+                            "forced_deadlock",
+                            Severity::Error,
+                            format!(
+                                "the environment can force a deadlock: after {n} step{} no output satisfies {}",
+                                if n == 1 { "" } else { "s" },
+                                if core.is_empty() { "the safety guarantees".to_string() } else { names(spec, &core) }
+                            ),
+                            core,
+                        )
+                        .with_example(Some(format!(
+                            "{}then the environment moves to {}",
+                            render_table(spec, &play.steps, None),
+                            format_values(spec, env, Some(Owner::Env))
+                        ))),
+                    );
+                    return Ok(out);
+                }
+            }
+        }
+        // Otherwise: a reachable state where the system can move after some allowed input
+        // (`∃x'. ρe ∧ ∃y'. ρs`) but not after another (`∃x'. ρe ∧ ¬∃y'. ρs`), which the
+        // controller must stay clear of. States with no move after any input are left out:
+        // they are what a guarantee on the current state (`always !(a & b)`) forbids.
         let sys_moves = g.sys_trans.and_exists(&g.vars.mk_true(), self.limit)?;
-        let dead = g.env_trans.and_exists(&sys_moves.not(), self.limit)?;
+        let live = g.env_trans.and_exists(&sys_moves, self.limit)?;
+        let dead = g
+            .env_trans
+            .and_exists(&sys_moves.not(), self.limit)?
+            .and(&live);
         if !dead.is_false() {
             let reach = self.reachable()?;
             let dead_reach = dead.and(&reach);
@@ -351,31 +400,14 @@ impl<'a> Context<'a> {
                 if let Some(x) = pick_close(g, spec, &moves, Owner::Env, true, &s, &[]) {
                     let mut fixed = sa.clone();
                     fixed.extend(assignment(g, spec, &x, true, Some(Owner::Env)));
-                    let base = self
-                        .bank
-                        .domain(Owner::Sys, true)
-                        .and(&self.generated(ClauseKind::SysSafety))
-                        .restrict(&fixed);
-                    let cands = self.clauses(ClauseKind::SysSafety);
-                    let restricted: Vec<(usize, Bdd)> = cands
-                        .iter()
-                        .map(|&i| (i, self.bank.clauses[i].restrict(&fixed)))
-                        .collect();
-                    let mut core = ddmin::<()>(&cands, |sub| {
-                        let mut acc = base.clone();
-                        for i in sub {
-                            acc = acc.and(
-                                &restricted
-                                    .iter()
-                                    .find(|(k, _)| k == i)
-                                    .expect("a candidate")
-                                    .1,
-                            );
-                        }
-                        Ok(acc.is_false())
-                    })
-                    .unwrap_or_default();
-                    core.sort_unstable();
+                    let core = conflict_clauses(
+                        spec,
+                        self.bank,
+                        &|_| true,
+                        ClauseKind::SysSafety,
+                        &fixed,
+                        self.bank.domain(Owner::Sys, true),
+                    );
                     out.push(
                         Finding::new(
                             spec,
@@ -441,7 +473,6 @@ impl<'a> Context<'a> {
         let g = self.game;
         let mut out = Vec::new();
         let init = g.env_init.and(&g.sys_init);
-        let reach = self.reachable()?;
         let justice: Vec<usize> = self.clauses(ClauseKind::EnvJustice);
         let safety: Vec<usize> = self.clauses(ClauseKind::EnvSafety);
         if justice.is_empty() && safety.is_empty() {
@@ -451,16 +482,12 @@ impl<'a> Context<'a> {
         if all.is_true() {
             return Ok(out);
         }
+        // Only the initial states count: from a state inside the environment's region it can
+        // always stay inside (the region is closed under its moves), so a reachable state
+        // outside it was reached by the environment's own mistake.
         let where_ = |bad: &Bdd| -> Option<(&'static str, Bdd)> {
             let at_init = init.and_not(bad);
-            if !at_init.is_false() {
-                return Some(("from an initial state", at_init));
-            }
-            let at_reach = reach.and_not(bad);
-            if !at_reach.is_false() {
-                return Some(("from a reachable state", at_reach));
-            }
-            None
+            (!at_init.is_false()).then_some(("from an initial state", at_init))
         };
         let Some((when, _)) = where_(&all) else {
             return Ok(out);
