@@ -21,6 +21,7 @@ pub mod diag;
 pub mod emit;
 pub mod encode;
 pub mod expand;
+pub mod explain;
 pub mod families;
 pub mod load;
 pub mod parse;
@@ -28,7 +29,6 @@ pub mod print;
 pub mod slugs;
 pub mod solve;
 pub mod strategy;
-pub mod explain;
 
 /// Anything that can stop the engine on a spec that parsed and checked.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -78,3 +78,9 @@ pub fn solve_spec(spec: &core::Spec) -> Result<(encode::Game, solve::Solution), 
 #[cfg(doctest)]
 #[doc = include_str!("../../docs/language.md")]
 pub struct LanguageGuide;
+
+/// The guide to cores, plays and sanity checks (`docs/diagnostics.md`); its examples run as
+/// doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../../docs/diagnostics.md")]
+pub struct DiagnosticsGuide;
