@@ -67,6 +67,15 @@ mod no_std_expansion {
                 always next(copy) == next(level);
             }
         }
+        machine Blink {
+            sys { on: bool }
+            guarantee { init !on; always next(on) <-> !on; }
+        }
+        #[gr1(strategy = "symbolic")]
+        machine BlinkSymbolic {
+            sys { on: bool }
+            guarantee { init !on; always next(on) <-> !on; }
+        }
         #[gr1(strategy = "symbolic")]
         machine LatchSymbolic {
             env { set: bool }
@@ -94,5 +103,13 @@ mod no_std_expansion {
         s.start(&latch_symbolic::Inputs { set: false }).unwrap();
         assert!(s.step(&latch_symbolic::Inputs { set: true }).unwrap().on);
         assert!(s.step(&latch_symbolic::Inputs { set: false }).unwrap().on);
+        // Machines without inputs.
+        let mut b = Blink::new();
+        let mut bs = BlinkSymbolic::new();
+        for k in 0..6 {
+            let want = k % 2 == 1;
+            assert_eq!(b.step(&blink::Inputs {}).unwrap().on, want);
+            assert_eq!(bs.step(&blink_symbolic::Inputs {}).unwrap().on, want);
+        }
     }
 }

@@ -728,7 +728,7 @@ pub fn generate(m: &MachineCode) -> TokenStream {
     };
     quote! {
         #[doc = #module_doc]
-        #[allow(dead_code, unused_qualifications, non_camel_case_types, clippy::all)]
+        #[allow(dead_code, unused_mut, unused_variables, unused_parens, unused_qualifications, non_camel_case_types, clippy::all)]
         #vis mod #module {
             /// The machine's name as written in the specification.
             pub const NAME: &str = #name_str;
