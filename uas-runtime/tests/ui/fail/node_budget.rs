@@ -1,0 +1,17 @@
+// A BDD node budget too small for the game: the engine's error, at the machine.
+uas_runtime::gr1! {
+    #[gr1(node_limit = 3)]
+    machine M {
+        env { a: bool, n: 0..=7 }
+        sys { b: bool, m: 0..=7 }
+        guarantee {
+            always next(b) <-> next(a);
+            always next(m) == next(n);
+        }
+    }
+}
+
+fn main() {
+    let mut m = M::new();
+    let _ = m.step(&m::Inputs { a: true, n: Default::default() }).map(|o| o.b);
+}
