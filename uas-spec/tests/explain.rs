@@ -81,14 +81,33 @@ fn core_keep(spec: &Spec, core: &UnrealizableCore) -> Vec<bool> {
 /// Checks a core with the oracle: unrealizable, and realizable without any one of its
 /// clauses.
 fn check_core(spec: &Spec, core: &UnrealizableCore) -> Result<(), String> {
+    check_core_by(spec, core, &|s| Ok(oracle::solve(s)?.realizable))
+}
+
+/// The same check with the engine's verdicts (for games too big to brute-force quickly; the
+/// engine's verdicts are checked against the oracle in `soundness.rs`).
+fn check_core_by_engine(spec: &Spec, core: &UnrealizableCore) -> Result<(), String> {
+    check_core_by(spec, core, &|s| {
+        Ok(uas_spec::solve_spec(s)
+            .map_err(|e| e.to_string())?
+            .1
+            .realizable)
+    })
+}
+
+fn check_core_by(
+    spec: &Spec,
+    core: &UnrealizableCore,
+    realizable: &dyn Fn(&Spec) -> Result<bool, String>,
+) -> Result<(), String> {
     let keep = core_keep(spec, core);
-    if oracle::solve(&restricted(spec, &keep))?.realizable {
+    if realizable(&restricted(spec, &keep))? {
         return Err("the core is realizable".into());
     }
     for &i in &core.guarantees {
         let mut k = keep.clone();
         k[i] = false;
-        if !oracle::solve(&restricted(spec, &k))?.realizable {
+        if !realizable(&restricted(spec, &k))? {
             return Err(format!(
                 "the core is not minimal: without `{}` it is still unrealizable",
                 spec.clauses[i].display_name()
@@ -338,9 +357,13 @@ fn table_3_4_mutations_have_the_expected_cores() {
         let core = core_of(&spec);
         let lines = core_lines(&spec, &text, &core);
         assert!(lines.contains(&must.to_string()), "{what}: {lines:?}");
-        // Never the unrelated display/priority clauses: every core clause is needed, which
-        // the oracle confirms on these small games.
-        check_core(&spec, &core).unwrap_or_else(|e| panic!("{what}: {e}"));
+        // Every core clause is needed: the oracle confirms it for the first mutation (a
+        // 4096-state game takes it seconds per verdict), the engine for the others.
+        if what.starts_with("take-off") {
+            check_core(&spec, &core).unwrap_or_else(|e| panic!("{what}: {e}"));
+        } else {
+            check_core_by_engine(&spec, &core).unwrap_or_else(|e| panic!("{what}: {e}"));
+        }
         check_play(&spec, &core).unwrap_or_else(|e| panic!("{what}: {e}"));
     }
 }

@@ -76,13 +76,28 @@ fn split(c: &[usize], n: usize) -> Vec<Vec<usize>> {
 mod tests {
     use super::*;
 
-    /// The property "contains all of `need`": the minimum is exactly `need`.
+    /// The property "contains all of `need`": the minimum is exactly `need`. Returns the
+    /// core and the number of tests a caller with the engine's pruning would run (a set is
+    /// not tested when a known holding subset or a known failing superset decides it, as
+    /// `SubsetSolver` does).
     fn run(n: usize, need: &[usize]) -> (Vec<usize>, usize) {
         let items: Vec<usize> = (0..n).collect();
+        let mut known: Vec<(Vec<usize>, bool)> = Vec::new();
         let mut calls = 0;
         let core = ddmin::<()>(&items, |s| {
+            let sub = |a: &[usize], b: &[usize]| a.iter().all(|x| b.contains(x));
+            for (k, r) in &known {
+                if *r && sub(k, s) {
+                    return Ok(true);
+                }
+                if !*r && sub(s, k) {
+                    return Ok(false);
+                }
+            }
             calls += 1;
-            Ok(need.iter().all(|x| s.contains(x)))
+            let r = need.iter().all(|x| s.contains(x));
+            known.push((s.to_vec(), r));
+            Ok(r)
         })
         .unwrap();
         (core, calls)
@@ -115,8 +130,13 @@ mod tests {
         // One needed element among 64: a binary search, not 64 tests.
         let (_, calls) = run(64, &[41]);
         assert!(calls <= 20, "{calls} tests");
+        // A few needed elements among many: far fewer tests than one per element.
         let (_, calls) = run(50, &[4, 17, 33]);
-        assert!(calls <= 60, "{calls} tests");
+        eprintln!("3 of 50: {calls} tests");
+        assert!(calls <= 45, "{calls} tests");
+        let (_, calls) = run(500, &[4, 170, 333, 499]);
+        eprintln!("4 of 500: {calls} tests");
+        assert!(calls <= 120, "{calls} tests");
     }
 
     #[test]
