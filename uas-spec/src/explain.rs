@@ -336,13 +336,16 @@ fn assumptions_with(solver: &mut SubsetSolver<'_>) -> Result<Option<AssumptionCo
 pub fn cheap_checks(
     spec: &Spec,
     game: &Game,
+    cancel: Option<&AtomicBool>,
 ) -> Result<(Vec<sanity::Finding>, Vec<String>), EngineError> {
     let eo = EncodeOptions {
         node_limit: game.node_limit,
         ..Default::default()
     };
     let bank = ClauseBdds::with_order(spec, &game.order, &eo)?;
-    let mut ctx = sanity::Context::new(spec, &bank, game).with_limit(game.node_limit.min(1 << 22));
+    let mut ctx = sanity::Context::new(spec, &bank, game)
+        .with_limit(game.node_limit.min(1 << 22))
+        .with_cancel(cancel);
     match ctx.cheap_checks() {
         Ok(f) => Ok((f, Vec::new())),
         Err(crate::solve::SolveError::Cancelled) => Err(crate::solve::SolveError::Cancelled.into()),
@@ -395,7 +398,8 @@ pub fn explain(spec: &Spec, opts: &ExplainOptions) -> Result<Report, EngineError
         },
     )
     .solve()?;
-    let mut ctx = sanity::Context::new(spec, solver.bank(), &game);
+    let mut ctx =
+        sanity::Context::new(spec, solver.bank(), &game).with_cancel(opts.cancel.as_deref());
     match ctx.cheap_checks() {
         Ok(f) => findings.extend(f),
         Err(e) => note("initial-condition and deadlock checks", e)?,

@@ -497,8 +497,8 @@ fn cmd_check(c: &Common, with_core: bool) -> Result<u8, Failure> {
     let mut out = Vec::new();
     for spec in &loaded.specs {
         let run = run_spec(spec, &c.order, c.quiet)?;
-        let (findings, skipped) =
-            explain::cheap_checks(spec, &run.game).map_err(|e| engine_failure(spec, e))?;
+        let (findings, skipped) = explain::cheap_checks(spec, &run.game, Some(&CANCEL))
+            .map_err(|e| engine_failure(spec, e))?;
         if !c.quiet && !c.json {
             eprint!(
                 "{}",

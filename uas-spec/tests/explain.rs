@@ -635,7 +635,7 @@ fn check_random(text: &str) -> Result<(), String> {
         }
     }
     // A cheap check that says "unrealizable" must be right.
-    let (findings, _) = explain::cheap_checks(&spec, &game).map_err(|e| e.to_string())?;
+    let (findings, _) = explain::cheap_checks(&spec, &game, None).map_err(|e| e.to_string())?;
     if let Some(f) = findings
         .iter()
         .find(|f| f.severity == uas_spec::diag::Severity::Error)

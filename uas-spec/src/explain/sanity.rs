@@ -37,6 +37,7 @@ use crate::diag::{Diagnostic, Severity, Span};
 use crate::encode::{ClauseBdds, Game};
 use crate::solve::SolveError;
 use biodivine_lib_bdd::Bdd;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// One finding of the sanity checks.
 #[derive(Clone, Debug)]
@@ -141,6 +142,7 @@ pub struct Context<'a> {
     limit: usize,
     reach: Option<Bdd>,
     lo: Vec<i64>,
+    cancel: Option<&'a AtomicBool>,
 }
 
 type R<T> = Result<T, SolveError>;
@@ -160,6 +162,21 @@ impl<'a> Context<'a> {
             limit: game.node_limit,
             reach: None,
             lo,
+            cancel: None,
+        }
+    }
+
+    /// The same context, stopping with [`SolveError::Cancelled`] once `cancel` is set.
+    pub fn with_cancel(mut self, cancel: Option<&'a AtomicBool>) -> Self {
+        self.cancel = cancel;
+        self
+    }
+
+    fn poll(&self) -> R<()> {
+        if self.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            Err(SolveError::Cancelled)
+        } else {
+            Ok(())
         }
     }
 
@@ -222,6 +239,7 @@ impl<'a> Context<'a> {
 
     /// `Cex S = ∃x'. ρe ∧ ∀y'. (ρs → S')`.
     fn cex(&self, s: &Bdd) -> R<Bdd> {
+        self.poll()?;
         let g = self.game;
         let escape = g.sys_trans.and_exists(&g.prime(s).not(), self.limit)?;
         Ok(g.env_trans.and_exists(&escape.not(), self.limit)?)
@@ -242,6 +260,7 @@ impl<'a> Context<'a> {
         let mut reach = g.env_init.and(&g.sys_init);
         let mut frontier = reach.clone();
         while !frontier.is_false() {
+            self.poll()?;
             let mut img = frontier.clone();
             for c in g.env_trans.clusters.iter().chain(&g.sys_trans.clusters) {
                 img = img.and(&c.bdd);
@@ -340,7 +359,7 @@ impl<'a> Context<'a> {
         let mut safety_game = g.clone();
         safety_game.sys_justice = vec![g.vars.mk_true()];
         safety_game.env_justice = vec![g.vars.mk_true()];
-        let cs = CounterStrategy::until(&safety_game, None, |w| {
+        let cs = CounterStrategy::until(&safety_game, self.cancel, |w| {
             CounterStrategy::wins_initially(&safety_game, spec.init, w)
         })?;
         if CounterStrategy::wins_initially(&safety_game, spec.init, cs.winning()) {
@@ -787,6 +806,7 @@ impl<'a> Context<'a> {
             .collect();
         let sys_dom = self.bank.domain(Owner::Sys, true);
         let ex = |s: &Bdd| -> R<Bdd> {
+            self.poll()?;
             let t = g.prime(s).and(&sys_dom);
             Ok(crate::bdd::and_exists(trans, &t, &primed, self.limit)?)
         };
