@@ -30,6 +30,48 @@ pub struct File {
     pub consts: Vec<ConstDecl>,
     /// The machines and monitors, in order.
     pub machines: Vec<Machine>,
+    /// The patterns declared in the file (used by `name(..)` clauses).
+    pub patterns: Vec<PatternDecl>,
+}
+
+/// `pattern name(params) { aux {..} define .. assume {..} guarantee {..} }`: a parameterised
+/// group of clauses, instantiated by a [`ClauseBody::Use`] clause (see [`crate::pattern`]).
+#[derive(Clone, Debug)]
+pub struct PatternDecl {
+    /// `///` documentation.
+    pub docs: Vec<String>,
+    /// The pattern's name.
+    pub name: Ident,
+    /// Its parameters, in order.
+    pub params: Vec<PatternParam>,
+    /// The body: `aux` blocks, `define`s, `assume` and `guarantee` blocks.
+    pub items: Vec<MachineItem>,
+    /// The whole declaration.
+    pub span: Span,
+}
+
+/// One parameter of a pattern.
+#[derive(Clone, Debug)]
+pub struct PatternParam {
+    /// Its name, as used in the body.
+    pub name: Ident,
+    /// What the argument must be.
+    pub kind: ParamKind,
+    /// The value when the argument is left out (`= expr`).
+    pub default: Option<Expr>,
+}
+
+/// What a pattern argument must be.
+#[derive(Clone, Debug)]
+pub enum ParamKind {
+    /// `p: bool`: a boolean expression.
+    Bool,
+    /// `k: const`: a constant integer expression.
+    Const,
+    /// `v: T`: an expression of type `T` (an enum or a range).
+    Typed(TypeExpr),
+    /// `a: out bool` / `a: out T`: a system variable of the machine that the pattern defines.
+    Out(TypeExpr),
 }
 
 /// `machine` (a GR(1) game) or `monitor` (a deterministic observer, also checked as a game).
@@ -236,6 +278,14 @@ pub enum ClauseBody {
         values: Vec<Expr>,
         /// The clauses instantiated for each value.
         body: Vec<Clause>,
+    },
+    /// `path(name = expr, ..)`: an instance of a pattern (`uas::gate(..)` from the library, or
+    /// a pattern of the file by its bare name). `name` alone stands for `name = name`.
+    Use {
+        /// The pattern's path.
+        path: Vec<Ident>,
+        /// The named arguments.
+        args: Vec<(Ident, Expr)>,
     },
 }
 

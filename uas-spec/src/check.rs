@@ -27,9 +27,24 @@ pub struct Checked {
     pub warnings: Vec<Diagnostic>,
 }
 
-/// Checks a whole file.
+/// Checks a whole file (after expanding its pattern instances, [`crate::pattern`]).
 pub fn check_file(file: &ast::File) -> Result<Checked, Diagnostics> {
-    let mut diags = Vec::new();
+    let expanded;
+    let mut pattern_errors = Vec::new();
+    let file = if file.machines.iter().any(|m| {
+        m.items.iter().any(|it| {
+            matches!(it, MachineItem::Assume(cs) | MachineItem::Guarantee(cs)
+                if cs.iter().any(clause_uses_pattern))
+        })
+    }) {
+        let mut f = file.clone();
+        pattern_errors = crate::pattern::expand(&mut f);
+        expanded = f;
+        &expanded
+    } else {
+        file
+    };
+    let mut diags = pattern_errors;
     let mut globals: HashMap<String, (ConstVal, Span)> = HashMap::new();
     for c in &file.consts {
         let v = eval_const_decl(c, &globals, &mut diags);
@@ -70,6 +85,14 @@ pub fn check_file(file: &ast::File) -> Result<Checked, Diagnostics> {
             specs,
             warnings: diags,
         })
+    }
+}
+
+fn clause_uses_pattern(c: &ast::Clause) -> bool {
+    match &c.body {
+        ClauseBody::Use { .. } => true,
+        ClauseBody::For { body, .. } => body.iter().any(clause_uses_pattern),
+        _ => false,
     }
 }
 
@@ -834,6 +857,14 @@ impl<'a> Checker<'a> {
                         let outer = c.label.as_ref().map(|l| l.name.as_str()).or(outer);
                         self.clauses_block(body, assume, &inner, &suf, outer);
                     }
+                }
+                // Expanded by `crate::pattern` before checking; left only inside `for`, which
+                // the expansion reports.
+                ClauseBody::Use { path, .. } => {
+                    self.err(
+                        path[0].span,
+                        "a pattern cannot be used inside `for`: write one instance per value",
+                    );
                 }
             }
         }

@@ -25,6 +25,7 @@ pub mod explain;
 pub mod families;
 pub mod load;
 pub mod parse;
+pub mod pattern;
 pub mod print;
 pub mod slugs;
 pub mod solve;

@@ -7,7 +7,9 @@
 //! # Grammar (EBNF over Rust tokens)
 //!
 //! ```text
-//! file        := ("//!" doc)* (const_decl | machine)*
+//! file        := ("//!" doc)* (const_decl | machine | pattern)*
+//! pattern     := doc* "pub"? "pattern" IDENT "(" (param ("," param)* ","?)? ")" "{" m_item* "}"
+//! param       := IDENT ":" ("bool" | "const" | "out" type | type) ("=" expr)?
 //! machine     := attr* "pub"? ("machine" | "monitor") IDENT "{" m_item* "}"
 //! attr        := "#" "[" "gr1" "(" (IDENT ("=" LIT)?),* ")" "]"  |  "///" doc
 //! m_item      := enum_decl | const_decl | var_block | define | assume | guarantee
@@ -23,6 +25,7 @@
 //! body        := "init" expr ";" | "always" expr ";" | "infinitely_often" expr ";"
 //!              | "topology" ("(" "directed" ")")? IDENT "{" edge ("," edge)* ","? "}" ";"?
 //!              | "for" IDENT "in" "[" expr ("," expr)* ","? "]" "{" clause* "}"
+//!              | path "(" (IDENT ("=" expr)?),* ")" ";"        -- a pattern instance
 //! edge        := IDENT ("--" | "->") IDENT
 //! expr        := imp (("<->" | "<=>") imp)*
 //! imp         := or (("->" | "=>") imp)?            -- right-associative
@@ -408,6 +411,7 @@ impl<'a> Parser<'a> {
                     while !self.at_end()
                         && !self.is_kw("machine")
                         && !self.is_kw("monitor")
+                        && !self.is_kw("pattern")
                         && !self.is_kw("pub")
                         && !self.is_kw("const")
                         && !self.is_op("#")
@@ -440,12 +444,16 @@ impl<'a> Parser<'a> {
         }
         let start = self.here();
         let public = self.eat_kw("pub").is_some();
+        if self.eat_kw("pattern").is_some() {
+            file.patterns.push(self.pattern_decl(docs, start)?);
+            return Ok(());
+        }
         let kind = if self.eat_kw("machine").is_some() {
             MachineKind::Machine
         } else if self.eat_kw("monitor").is_some() {
             MachineKind::Monitor
         } else {
-            return Err(self.unexpected("`machine`, `monitor` or `const`"));
+            return Err(self.unexpected("`machine`, `monitor`, `pattern` or `const`"));
         };
         let name = self.ident("a machine name")?;
         let (body, _open, close) = self.group(Delimiter::Brace, "`{` after the machine name")?;
@@ -462,6 +470,54 @@ impl<'a> Parser<'a> {
             span: start.join(close),
         });
         Ok(())
+    }
+
+    /// The rest of `pattern NAME(params) { items }` after the keyword.
+    fn pattern_decl(&mut self, docs: Vec<String>, start: Span) -> PResult<PatternDecl> {
+        let name = self.ident("a pattern name")?;
+        let (inner, _o, close) = self.group(Delimiter::Parenthesis, "`(` with the parameters")?;
+        let mut sub = self.sub(inner, close);
+        let mut params = Vec::new();
+        while !sub.at_end() {
+            let pname = sub.ident("a parameter name")?;
+            sub.expect_op(":")?;
+            let kind = if let Some(sp) = sub.eat_kw("const") {
+                let _ = sp;
+                ParamKind::Const
+            } else if sub.eat_kw("out").is_some() {
+                ParamKind::Out(sub.type_expr()?)
+            } else {
+                match sub.type_expr()? {
+                    TypeExpr::Bool(_) => ParamKind::Bool,
+                    t => ParamKind::Typed(t),
+                }
+            };
+            let default = if sub.eat_op("=") {
+                Some(sub.expr()?)
+            } else {
+                None
+            };
+            params.push(PatternParam {
+                name: pname,
+                kind,
+                default,
+            });
+            if !sub.eat_op(",") && !sub.at_end() {
+                return Err(sub.unexpected("`,` or `)`"));
+            }
+        }
+        self.finish_sub(sub);
+        let (body, _open, bclose) = self.group(Delimiter::Brace, "`{` after the parameters")?;
+        let mut bsub = self.sub(body, bclose);
+        let items = bsub.machine_items();
+        self.finish_sub(bsub);
+        Ok(PatternDecl {
+            docs,
+            name,
+            params,
+            items,
+            span: start.join(bclose),
+        })
     }
 
     /// `///` docs and `#[gr1(..)]` attributes.
@@ -829,7 +885,13 @@ impl<'a> Parser<'a> {
                             ));
                         }
                         sub.bump();
-                    } else if sub.is_op("--") {
+                    } else if sub.is_op("--")
+                        || (sub.is_op("-") && matches!(sub.peek_at(1), Some(Tok::Op("-", _))))
+                    {
+                        // `--`; through `macro_rules!` it arrives as two `-` tokens.
+                        if sub.is_op("-") {
+                            sub.bump();
+                        }
                         if directed {
                             return Err(Diagnostic::error(
                                 sub.here(),
@@ -874,11 +936,40 @@ impl<'a> Parser<'a> {
                 self.finish_sub(bsub);
                 ClauseBody::For { var, values, body }
             }
+            _ if matches!(
+                self.peek_at(1),
+                Some(Tok::Op("::", _)) | Some(Tok::Group(Delimiter::Parenthesis, ..))
+            ) =>
+            {
+                let mut path = vec![self.ident("a pattern name")?];
+                while self.eat_op("::") {
+                    path.push(self.ident("a name after `::`")?);
+                }
+                let (inner, _o, close) =
+                    self.group(Delimiter::Parenthesis, "`(` with the pattern's arguments")?;
+                let mut sub = self.sub(inner, close);
+                let mut args = Vec::new();
+                while !sub.at_end() {
+                    let name = sub.ident("an argument name")?;
+                    let value = if sub.eat_op("=") {
+                        sub.expr()?
+                    } else {
+                        Expr::new(ExprKind::Path(vec![name.clone()]), name.span)
+                    };
+                    args.push((name, value));
+                    if !sub.eat_op(",") && !sub.at_end() {
+                        return Err(sub.unexpected("`,` or `)`"));
+                    }
+                }
+                self.finish_sub(sub);
+                self.expect_op(";")?;
+                ClauseBody::Use { path, args }
+            }
             _ => {
                 return Err(Diagnostic::error(
                     kw_span,
                     format!(
-                        "expected `init`, `always`, `infinitely_often`, `topology` or `for`, found `{kw}`"
+                        "expected `init`, `always`, `infinitely_often`, `topology`, `for` or a pattern, found `{kw}`"
                     ),
                 ))
             }

@@ -291,6 +291,7 @@ pub fn import(text: &str, name: &str) -> Result<ast::File, Diagnostics> {
     Ok(ast::File {
         consts: Vec::new(),
         machines: vec![machine],
+        patterns: Vec::new(),
     })
 }
 

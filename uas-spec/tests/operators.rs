@@ -18,6 +18,8 @@
 
 mod oracle;
 
+use oracle::sim::step;
+
 use proptest::prelude::*;
 use uas_spec::core::{ClauseKind, Owner, Spec};
 
@@ -181,51 +183,6 @@ fn var(spec: &Spec, name: &str) -> usize {
         .iter()
         .position(|v| v.name == name)
         .unwrap_or_else(|| panic!("no variable `{name}`"))
-}
-
-/// The sys valuation forced at the next step: `prev` is the state before (none at step 0),
-/// `env` the inputs now (by variable index, sys entries ignored). Exactly one valuation of
-/// the sys variables (outputs and generated memory) must satisfy the initial guarantees
-/// (step 0) or the safety guarantees from `prev`, together with the state invariants now.
-fn step(spec: &Spec, prev: Option<&[i64]>, env: &[i64]) -> Result<Vec<i64>, String> {
-    let sys: Vec<(usize, Vec<i64>)> = spec
-        .vars_of(Owner::Sys)
-        .map(|(v, var)| (v, spec.domain_values(&var.domain).collect()))
-        .collect();
-    let safety: Vec<_> = spec.clauses_of(ClauseKind::SysSafety).collect();
-    let inits: Vec<_> = spec.clauses_of(ClauseKind::SysInit).collect();
-    let total: usize = sys.iter().map(|(_, d)| d.len()).product();
-    let mut found: Vec<Vec<i64>> = Vec::new();
-    for mut code in 0..total {
-        let mut s = env.to_vec();
-        for (v, d) in &sys {
-            s[*v] = d[code % d.len()];
-            code /= d.len();
-        }
-        let now_ok = safety
-            .iter()
-            .all(|(_, c)| c.expr.mentions_next() || c.expr.holds(&s, &s));
-        let ok = now_ok
-            && match prev {
-                None => inits.iter().all(|(_, c)| c.expr.holds(&s, &s)),
-                Some(p) => safety.iter().all(|(_, c)| c.expr.holds(p, &s)),
-            };
-        if ok {
-            found.push(s);
-            if found.len() > 1 {
-                break;
-            }
-        }
-    }
-    match found.len() {
-        1 => Ok(found.remove(0)),
-        0 => Err("no sys valuation satisfies the guarantees".into()),
-        _ => Err(format!(
-            "several sys valuations satisfy the guarantees: {} and {}",
-            oracle::show(spec, &found[0]),
-            oracle::show(spec, &found[1])
-        )),
-    }
 }
 
 /// The states of the lowered spec along an input trace (`a`, `b`, `c` by name).
