@@ -32,6 +32,20 @@ pub struct File {
     pub machines: Vec<Machine>,
     /// The patterns declared in the file (used by `name(..)` clauses).
     pub patterns: Vec<PatternDecl>,
+    /// `connect A.out -> B.in;`: outputs of one machine wired to inputs of another.
+    pub connections: Vec<Connection>,
+}
+
+/// `connect Monitor.alarm -> Actuator.attack;`: the output `alarm` of `Monitor` is the input
+/// `attack` of `Actuator`. The checker verifies that both exist and have the same type.
+#[derive(Clone, Debug)]
+pub struct Connection {
+    /// The machine that writes the signal, and its `sys` variable.
+    pub from: (Ident, Ident),
+    /// The machine that reads it, and its `env` variable.
+    pub to: (Ident, Ident),
+    /// The whole item.
+    pub span: Span,
 }
 
 /// `pattern name(params) { aux {..} define .. assume {..} guarantee {..} }`: a parameterised

@@ -18,11 +18,27 @@ use crate::core::{self, ClauseKind, CmpOp, Domain, EnumType, Expr, InitSemantics
 use crate::diag::{Diagnostic, Diagnostics, Span};
 use std::collections::{HashMap, HashSet};
 
+/// A checked `connect`: the output `from_var` of machine `from` feeds the input `to_var` of
+/// machine `to` (indices into [`Checked::specs`] and their [`Spec::vars`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Connection {
+    /// The writing machine.
+    pub from: usize,
+    /// Its `sys` variable.
+    pub from_var: usize,
+    /// The reading machine.
+    pub to: usize,
+    /// Its `env` variable.
+    pub to_var: usize,
+}
+
 /// The result of checking a file: one spec per machine, plus warnings.
 #[derive(Clone, Debug)]
 pub struct Checked {
     /// The machines, in order.
     pub specs: Vec<Spec>,
+    /// The checked `connect` items.
+    pub connections: Vec<Connection>,
     /// Warnings (the input was accepted).
     pub warnings: Vec<Diagnostic>,
 }
@@ -76,6 +92,7 @@ pub fn check_file(file: &ast::File) -> Result<Checked, Diagnostics> {
             specs.push(s);
         }
     }
+    let connections = check_connections(file, &specs, &mut diags);
     if diags.iter().any(|d| d.is_error()) {
         // Errors first, then warnings, each in source order.
         diags.sort_by_key(|d| (!d.is_error(), d.span.line, d.span.col));
@@ -83,9 +100,123 @@ pub fn check_file(file: &ast::File) -> Result<Checked, Diagnostics> {
     } else {
         Ok(Checked {
             specs,
+            connections,
             warnings: diags,
         })
     }
+}
+
+/// Checks the `connect` items against the checked machines: both ends exist, the source is an
+/// output (a `sys` variable, not `aux`) and the target an input (`env`), of the same type
+/// (same range, or enums with the same variants in the same order).
+fn check_connections(
+    file: &ast::File,
+    specs: &[Spec],
+    diags: &mut Vec<Diagnostic>,
+) -> Vec<Connection> {
+    let mut out = Vec::new();
+    let mut fed: HashMap<(usize, usize), Span> = HashMap::new();
+    for c in &file.connections {
+        let end = |(m, v): &(Ident, Ident), owner: Owner, diags: &mut Vec<Diagnostic>| {
+            let Some(mi) = specs.iter().position(|s| s.name == m.name) else {
+                // A machine with errors of its own is not checked further.
+                if !file.machines.iter().any(|x| x.name.name == m.name) {
+                    diags.push(Diagnostic::error(
+                        m.span,
+                        format!("no machine named `{}`", m.name),
+                    ));
+                }
+                return None;
+            };
+            let spec = &specs[mi];
+            let Some(vi) = spec.vars.iter().position(|x| x.name == v.name) else {
+                diags.push(Diagnostic::error(
+                    v.span,
+                    format!("machine `{}` has no variable `{}`", m.name, v.name),
+                ));
+                return None;
+            };
+            let var = &spec.vars[vi];
+            if var.owner != owner || var.hidden {
+                let want = if owner == Owner::Sys {
+                    "an output (`sys` variable)"
+                } else {
+                    "an input (`env` variable)"
+                };
+                diags.push(
+                    Diagnostic::error(v.span, format!("`{}.{}` is not {want}", m.name, v.name))
+                        .with_note("declared here", Some(var.span)),
+                );
+                return None;
+            }
+            Some((mi, vi))
+        };
+        let from = end(&c.from, Owner::Sys, diags);
+        let to = end(&c.to, Owner::Env, diags);
+        let (Some((fm, fv)), Some((tm, tv))) = (from, to) else {
+            continue;
+        };
+        if fm == tm {
+            diags.push(Diagnostic::error(
+                c.span,
+                "a machine cannot feed its own input",
+            ));
+            continue;
+        }
+        let describe = |spec: &Spec, v: usize| match &spec.vars[v].domain {
+            Domain::Bool => "bool".to_string(),
+            Domain::Int { lo, hi } => format!("{lo}..={hi}"),
+            Domain::Enum(e) => format!(
+                "{} {{ {} }}",
+                spec.enums[*e].name,
+                spec.enums[*e].variants.join(", ")
+            ),
+        };
+        let same = match (&specs[fm].vars[fv].domain, &specs[tm].vars[tv].domain) {
+            (Domain::Bool, Domain::Bool) => true,
+            (Domain::Int { lo: a, hi: b }, Domain::Int { lo: c2, hi: d }) => a == c2 && b == d,
+            (Domain::Enum(a), Domain::Enum(b)) => {
+                specs[fm].enums[*a].variants == specs[tm].enums[*b].variants
+            }
+            _ => false,
+        };
+        if !same {
+            diags.push(
+                Diagnostic::error(
+                    c.span,
+                    format!(
+                        "`{}.{}` is {} but `{}.{}` is {}",
+                        c.from.0.name,
+                        c.from.1.name,
+                        describe(&specs[fm], fv),
+                        c.to.0.name,
+                        c.to.1.name,
+                        describe(&specs[tm], tv)
+                    ),
+                )
+                .with_note("the output", Some(specs[fm].vars[fv].span))
+                .with_note("the input", Some(specs[tm].vars[tv].span)),
+            );
+            continue;
+        }
+        if let Some(prev) = fed.insert((tm, tv), c.span) {
+            diags.push(
+                Diagnostic::error(
+                    c.to.1.span,
+                    format!("`{}.{}` is connected twice", c.to.0.name, c.to.1.name),
+                )
+                .with_note("first connected here", Some(prev)),
+            );
+            continue;
+        }
+        out.push(Connection {
+            from: fm,
+            from_var: fv,
+            to: tm,
+            to_var: tv,
+        });
+    }
+    out
 }
 
 fn clause_uses_pattern(c: &ast::Clause) -> bool {

@@ -7,7 +7,8 @@
 //! # Grammar (EBNF over Rust tokens)
 //!
 //! ```text
-//! file        := ("//!" doc)* (const_decl | machine | pattern)*
+//! file        := ("//!" doc)* (const_decl | machine | pattern | connect)*
+//! connect     := "connect" IDENT "." IDENT "->" IDENT "." IDENT ";"
 //! pattern     := doc* "pub"? "pattern" IDENT "(" (param ("," param)* ","?)? ")" "{" m_item* "}"
 //! param       := IDENT ":" ("bool" | "const" | "out" type | type) ("=" expr)?
 //! machine     := attr* "pub"? ("machine" | "monitor") IDENT "{" m_item* "}"
@@ -412,6 +413,7 @@ impl<'a> Parser<'a> {
                         && !self.is_kw("machine")
                         && !self.is_kw("monitor")
                         && !self.is_kw("pattern")
+                        && !self.is_kw("connect")
                         && !self.is_kw("pub")
                         && !self.is_kw("const")
                         && !self.is_op("#")
@@ -443,6 +445,24 @@ impl<'a> Parser<'a> {
             return Ok(());
         }
         let start = self.here();
+        if self.eat_kw("connect").is_some() {
+            let end = |p: &mut Self| -> PResult<(Ident, Ident)> {
+                let m = p.ident("a machine name")?;
+                p.expect_op(".")?;
+                let v = p.ident("a variable name")?;
+                Ok((m, v))
+            };
+            let from = end(self)?;
+            self.expect_op("->")?;
+            let to = end(self)?;
+            self.expect_op(";")?;
+            file.connections.push(Connection {
+                from,
+                to,
+                span: start.join(self.prev_span()),
+            });
+            return Ok(());
+        }
         let public = self.eat_kw("pub").is_some();
         if self.eat_kw("pattern").is_some() {
             file.patterns.push(self.pattern_decl(docs, start)?);

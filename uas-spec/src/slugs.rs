@@ -292,6 +292,7 @@ pub fn import(text: &str, name: &str) -> Result<ast::File, Diagnostics> {
         consts: Vec::new(),
         machines: vec![machine],
         patterns: Vec::new(),
+        connections: Vec::new(),
     })
 }
 

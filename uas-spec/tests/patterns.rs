@@ -467,11 +467,10 @@ fn without_the_weakened_goal_the_mode_response_is_unrealizable() {
 fn errors(text: &str) -> Vec<String> {
     match uas_spec::check::check_str(text) {
         Ok(_) => Vec::new(),
-        Err(d) => {
-            d.0.iter()
-                .map(|e| format!("{}:{}: {}", e.span.line, e.span.col + 1, e.message))
-                .collect()
-        }
+        Err(d) => d
+            .errors()
+            .map(|e| format!("{}:{}: {}", e.span.line, e.span.col + 1, e.message))
+            .collect(),
     }
 }
 
@@ -567,4 +566,71 @@ fn patterns_cannot_declare_interface_variables_or_recurse() {
         es.iter().any(|e| e.contains("nest more than 16 levels")),
         "{es:#?}"
     );
+}
+
+#[test]
+fn mission_with_five_patterns_is_realizable_and_its_strategies_model_check() {
+    let text = std::fs::read_to_string(root().join("examples/specs/mission.gr1")).unwrap();
+    let checked = uas_spec::check::check_str(&text).unwrap();
+    assert_eq!(checked.specs.len(), 2);
+    assert_eq!(checked.connections.len(), 5);
+    for spec in &checked.specs {
+        let (_, sol) = uas_spec::solve_spec(spec).unwrap();
+        assert!(sol.realizable, "{}", spec.name);
+    }
+    // The actuator's strategy (32 inputs) is model-checked; the monitor's alarms are checked
+    // pattern by pattern above (its 1024 inputs make an explicit strategy too large).
+    let act = &checked.specs[1];
+    let (game, sol) = uas_spec::solve_spec(act).unwrap();
+    let sym = Symbolic::new(&game, &sol, act.init).unwrap();
+    let ex = Explicit::extract(act, &sym, 500_000).unwrap().minimize();
+    check_strategy(act, &ex).unwrap_or_else(|e| panic!("{}: {e}", act.name));
+    // The priority: whenever both modes are due, the actuator hovers.
+    let (mode, hover, rtl) = (var(act, "mode"), var(act, "hover_due"), var(act, "rtl_due"));
+    assert!(ex
+        .states
+        .iter()
+        .any(|s| s.values[hover] != 0 && s.values[rtl] != 0));
+    for s in &ex.states {
+        if s.values[hover] != 0 {
+            assert_eq!(act.format_value(mode, s.values[mode]), "Mode::Hover");
+        }
+    }
+    // Every connection joins an output to an input of the same name here.
+    for c in &checked.connections {
+        assert_eq!(
+            checked.specs[c.from].vars[c.from_var].name,
+            checked.specs[c.to].vars[c.to_var].name
+        );
+    }
+}
+
+#[test]
+fn connections_are_checked() {
+    let es = errors(
+        "monitor Mon { env { x: bool } sys { alarm: bool, level: 0..=3 } guarantee { always next(alarm) <-> next(x); } }
+machine Act {
+    enum Mode { A, B }
+    env { attack: bool, lvl: 0..=4, m: Mode }
+    sys { y: bool }
+    guarantee { always next(y) <-> attack; }
+}
+connect Mon.alarm -> Act.attack;
+connect Mon.level -> Act.lvl;
+connect Mon.alarm -> Act.y;
+connect Mon.nope -> Act.attack;
+connect Nobody.alarm -> Act.m;
+connect Mon.alarm -> Act.attack;",
+    );
+    let want = [
+        "9:1: `Mon.level` is 0..=3 but `Act.lvl` is 0..=4",
+        "10:26: `Act.y` is not an input (`env` variable)",
+        "11:13: machine `Mon` has no variable `nope`",
+        "12:9: no machine named `Nobody`",
+        "13:26: `Act.attack` is connected twice",
+    ];
+    for w in want {
+        assert!(es.iter().any(|e| e == w), "missing {w:?} in {es:#?}");
+    }
+    assert_eq!(es.len(), want.len(), "{es:#?}");
 }
