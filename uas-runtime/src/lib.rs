@@ -24,6 +24,21 @@ pub mod bounded;
 pub mod controller;
 pub mod table;
 
+#[cfg(feature = "std")]
+pub mod guard;
+#[cfg(feature = "std")]
+pub mod link;
+#[cfg(feature = "std")]
+pub mod runner;
+#[cfg(feature = "std")]
+pub mod sim;
+#[cfg(feature = "std")]
+pub mod telemetry;
+#[cfg(feature = "std")]
+pub mod trace;
+#[cfg(feature = "std")]
+pub mod zones;
+
 pub use bounded::{Bounded, OutOfRange};
 pub use controller::{AssumptionViolation, Controller, InitViolation};
 

@@ -1,0 +1,1122 @@
+//! The guard: a monitor and an actuator on MAVLink links, in the path between ground
+//! station(s) and autopilot (guard mode) or beside them (observer mode).
+//!
+//! **Guard mode.** Every frame from the autopilot goes on to every ground-station link at
+//! once. From the ground station, frames that are not commands go on at once; commands
+//! ([`Command`]: mode changes, arming and take-off, mission clear / upload / items, parameter
+//! writes) are held until the next tick, become the machines' inputs, and are then forwarded
+//! or dropped by the tick's [`Verdict`]; a dropped command is answered with `COMMAND_ACK`
+//! `MAV_RESULT_DENIED` or `MISSION_ACK` `MAV_MISSION_DENIED` and a `STATUSTEXT`, so the
+//! ground station does not wait for it. Frames from the ground station that do not decode
+//! are dropped (a guard cannot judge what it cannot read).
+//!
+//! **Observer mode.** One link, a second client of the autopilot beside the ground station:
+//! nothing is forwarded; commands are not seen, so the machines read telemetry only (a
+//! mission replaced in flight shows as a new item count in MISSION_CURRENT).
+//!
+//! **Both.** The guard asks the autopilot for its streams, sends its own heartbeat, ticks the
+//! [`Runner`] at a fixed rate, and carries out the requested mode with `COMMAND_LONG`
+//! `MAV_CMD_DO_SET_MODE`, waiting for the `COMMAND_ACK` and retrying, for as long as the
+//! vehicle is armed and in another mode. No heartbeat from the autopilot within the timeout
+//! trips the link-loss failsafe (the safe mode is still commanded: a link is often lost in one
+//! direction only). Each tick can be written to a trace file ([`crate::trace`]).
+// ArduPilot still sends and expects messages that MAVLink has deprecated (SET_MODE,
+// REQUEST_DATA_STREAM, MISSION_ITEM, MISSION_REQUEST, MISSION_SET_CURRENT).
+#![allow(deprecated)]
+
+use std::prelude::rust_2021::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
+use std::time::{Duration, Instant};
+use std::{fmt, format, vec};
+
+use mavlink::ardupilotmega::*;
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+
+use crate::link::{Endpoint, Frame, Link, LinkCounters, LinkError, LinkEvent, MavHeader, MavMessage, PeerId};
+use crate::runner::{Bindings, Failsafe, FailsafeReason, Observation, Runner, Verdict};
+use crate::telemetry::{copter_mode, Telemetry, TelemetryEvent};
+use crate::trace::TraceWriter;
+use crate::zones::ZoneMap;
+
+/// A ground-station command the guard holds until the next tick.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "command", rename_all = "snake_case")]
+pub enum Command {
+    /// `MAV_CMD_COMPONENT_ARM_DISARM` with param1 = 1.
+    Arm,
+    /// `MAV_CMD_COMPONENT_ARM_DISARM` with param1 = 0 (forced with the magic 21196).
+    Disarm {
+        /// Forced (disarms in flight).
+        force: bool,
+    },
+    /// `MAV_CMD_NAV_TAKEOFF`.
+    Takeoff {
+        /// Target altitude, metres.
+        alt_m: f32,
+    },
+    /// `MAV_CMD_DO_SET_MODE` (custom mode) or `SET_MODE`.
+    SetMode(u32),
+    /// `MAV_CMD_NAV_RETURN_TO_LAUNCH`.
+    Rtl,
+    /// `MAV_CMD_NAV_LAND`.
+    Land,
+    /// `MAV_CMD_MISSION_START`: fly the mission (AUTO).
+    MissionStart,
+    /// `MISSION_CLEAR_ALL`.
+    MissionClear,
+    /// `MISSION_COUNT` or `MISSION_WRITE_PARTIAL_LIST`: a mission upload starts.
+    MissionUpload {
+        /// Items announced.
+        count: u16,
+    },
+    /// `MISSION_ITEM_INT` or `MISSION_ITEM`: one item of an upload.
+    MissionItem {
+        /// Its index.
+        seq: u16,
+        /// Its command (MAV_CMD).
+        cmd: u32,
+        /// Latitude, degrees (0 for items without a position).
+        lat: f64,
+        /// Longitude, degrees.
+        lon: f64,
+    },
+    /// `MISSION_SET_CURRENT` or `MAV_CMD_DO_SET_MISSION_CURRENT`.
+    MissionSetCurrent {
+        /// The item.
+        seq: u16,
+    },
+    /// `PARAM_SET`.
+    ParamSet {
+        /// The parameter.
+        name: String,
+        /// The value.
+        value: f32,
+    },
+}
+
+/// What a command touches (the countermeasure lock works by class).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CommandClass {
+    /// The flight mode.
+    Mode,
+    /// The mission.
+    Mission,
+    /// Parameters.
+    Param,
+    /// Arming, disarming, take-off.
+    Arming,
+    /// Nothing the lock cares about.
+    Other,
+}
+
+impl Command {
+    /// The command's class.
+    pub fn class(&self) -> CommandClass {
+        match self {
+            Command::Arm | Command::Disarm { .. } | Command::Takeoff { .. } => CommandClass::Arming,
+            Command::SetMode(_) | Command::Rtl | Command::Land | Command::MissionStart => {
+                CommandClass::Mode
+            }
+            Command::MissionClear
+            | Command::MissionUpload { .. }
+            | Command::MissionItem { .. }
+            | Command::MissionSetCurrent { .. } => CommandClass::Mission,
+            Command::ParamSet { .. } => CommandClass::Param,
+        }
+    }
+
+    /// The mode this command puts the vehicle in, if it changes the mode.
+    pub fn target_mode(&self) -> Option<u32> {
+        match self {
+            Command::SetMode(m) => Some(*m),
+            Command::Rtl => Some(copter_mode::RTL),
+            Command::Land => Some(copter_mode::LAND),
+            Command::MissionStart => Some(copter_mode::AUTO),
+            _ => None,
+        }
+    }
+}
+
+impl fmt::Display for Command {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Command::Arm => write!(f, "ARM"),
+            Command::Disarm { force } => write!(f, "DISARM{}", if *force { " (forced)" } else { "" }),
+            Command::Takeoff { alt_m } => write!(f, "TAKEOFF {alt_m} m"),
+            Command::SetMode(m) => write!(f, "MODE {}", copter_mode::name(*m)),
+            Command::Rtl => write!(f, "NAV_RTL"),
+            Command::Land => write!(f, "NAV_LAND"),
+            Command::MissionStart => write!(f, "MISSION_START"),
+            Command::MissionClear => write!(f, "MISSION_CLEAR_ALL"),
+            Command::MissionUpload { count } => write!(f, "MISSION_COUNT {count}"),
+            Command::MissionItem { seq, cmd, .. } => write!(f, "MISSION_ITEM {seq} (cmd {cmd})"),
+            Command::MissionSetCurrent { seq } => write!(f, "MISSION_SET_CURRENT {seq}"),
+            Command::ParamSet { name, value } => write!(f, "PARAM_SET {name}={value}"),
+        }
+    }
+}
+
+/// The command in a message from a ground station, `None` for messages that are not commands
+/// (they are forwarded at once).
+pub fn classify(msg: &MavMessage) -> Option<Command> {
+    let long = |cmd: MavCmd, p1: f32, p2: f32, p7: f32| -> Option<Command> {
+        Some(match cmd {
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM => {
+                if p1 >= 0.5 {
+                    Command::Arm
+                } else {
+                    Command::Disarm {
+                        force: (p2 - 21196.0).abs() < 0.5,
+                    }
+                }
+            }
+            MavCmd::MAV_CMD_NAV_TAKEOFF => Command::Takeoff { alt_m: p7 },
+            MavCmd::MAV_CMD_DO_SET_MODE => {
+                if (p1 as u32) & 1 == 0 || !p2.is_finite() || p2 < 0.0 {
+                    // Standard modes without a custom mode: nothing we can name; hold it as a
+                    // mode change to an unknown mode.
+                    Command::SetMode(u32::MAX)
+                } else {
+                    Command::SetMode(p2 as u32)
+                }
+            }
+            MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH => Command::Rtl,
+            MavCmd::MAV_CMD_NAV_LAND => Command::Land,
+            MavCmd::MAV_CMD_MISSION_START => Command::MissionStart,
+            MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT => Command::MissionSetCurrent {
+                seq: if p1.is_finite() && p1 >= 0.0 { p1 as u16 } else { 0 },
+            },
+            _ => return None,
+        })
+    };
+    match msg {
+        MavMessage::COMMAND_LONG(c) => long(c.command, c.param1, c.param2, c.param7),
+        MavMessage::COMMAND_INT(c) => long(c.command, c.param1, c.param2, c.z),
+        MavMessage::SET_MODE(m) => Some(Command::SetMode(m.custom_mode)),
+        MavMessage::MISSION_CLEAR_ALL(_) => Some(Command::MissionClear),
+        MavMessage::MISSION_COUNT(c) => Some(Command::MissionUpload { count: c.count }),
+        MavMessage::MISSION_WRITE_PARTIAL_LIST(c) => Some(Command::MissionUpload {
+            count: (c.end_index - c.start_index).max(0) as u16 + 1,
+        }),
+        MavMessage::MISSION_ITEM_INT(i) => Some(Command::MissionItem {
+            seq: i.seq,
+            cmd: i.command as u32,
+            lat: i.x as f64 * 1e-7,
+            lon: i.y as f64 * 1e-7,
+        }),
+        MavMessage::MISSION_ITEM(i) => Some(Command::MissionItem {
+            seq: i.seq,
+            cmd: i.command as u32,
+            lat: i.x as f64,
+            lon: i.y as f64,
+        }),
+        MavMessage::MISSION_SET_CURRENT(m) => Some(Command::MissionSetCurrent { seq: m.seq }),
+        MavMessage::PARAM_SET(p) => Some(Command::ParamSet {
+            name: String::from_utf8_lossy(&p.param_id[..])
+                .trim_end_matches('\0')
+                .to_string(),
+            value: p.param_value,
+        }),
+        _ => None,
+    }
+}
+
+/// The guard's settings (the `[guard]` table of a config file; every field has a default).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GuardConfig {
+    /// Observer mode: beside the ground station, nothing forwarded or denied.
+    pub observer: bool,
+    /// Ticks per second.
+    pub tick_hz: f64,
+    /// Seconds without an autopilot heartbeat before the link-loss failsafe.
+    pub heartbeat_timeout_s: f64,
+    /// Seconds without a ground-station heartbeat (while armed, after one was seen) before the
+    /// link-loss failsafe; `None` (the default) leaves that to the autopilot's own failsafe.
+    pub gcs_heartbeat_timeout_s: Option<f64>,
+    /// What every failsafe does.
+    pub failsafe: crate::runner::SafeAction,
+    /// Seconds to wait for the `COMMAND_ACK` of a mode command.
+    pub command_timeout_s: f64,
+    /// How often a mode command is sent again when its ack does not come.
+    pub command_retries: u32,
+    /// The vehicle's system id.
+    pub vehicle_system_id: u8,
+    /// Our system id (a companion computer uses the vehicle's).
+    pub system_id: u8,
+    /// Our component id (191: MAV_COMP_ID_ONBOARD_COMPUTER).
+    pub component_id: u8,
+    /// The rate asked for with REQUEST_DATA_STREAM, Hz.
+    pub stream_rate_hz: u16,
+}
+
+impl Default for GuardConfig {
+    fn default() -> Self {
+        GuardConfig {
+            observer: false,
+            tick_hz: 10.0,
+            heartbeat_timeout_s: 3.0,
+            gcs_heartbeat_timeout_s: None,
+            failsafe: crate::runner::SafeAction::Rtl,
+            command_timeout_s: 1.0,
+            command_retries: 3,
+            vehicle_system_id: 1,
+            system_id: 1,
+            component_id: 191,
+            stream_rate_hz: 4,
+        }
+    }
+}
+
+impl GuardConfig {
+    fn check(&self) -> Result<(), GuardError> {
+        let pos = |x: f64| x.is_finite() && x > 0.0;
+        if !(pos(self.tick_hz) && self.tick_hz <= 1000.0) {
+            return Err(GuardError::Config("tick_hz must be in (0, 1000]".into()));
+        }
+        if !pos(self.heartbeat_timeout_s) || !pos(self.command_timeout_s) {
+            return Err(GuardError::Config("timeouts must be positive".into()));
+        }
+        if self.gcs_heartbeat_timeout_s.is_some_and(|t| !pos(t)) {
+            return Err(GuardError::Config("gcs_heartbeat_timeout_s must be positive".into()));
+        }
+        Ok(())
+    }
+}
+
+/// An error starting the guard.
+#[derive(Debug)]
+pub enum GuardError {
+    /// A link could not be opened.
+    Link(LinkError),
+    /// A setting is out of range.
+    Config(String),
+}
+
+impl fmt::Display for GuardError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            GuardError::Link(e) => write!(f, "{e}"),
+            GuardError::Config(m) => write!(f, "guard config: {m}"),
+        }
+    }
+}
+
+impl std::error::Error for GuardError {}
+
+impl From<LinkError> for GuardError {
+    fn from(e: LinkError) -> Self {
+        GuardError::Link(e)
+    }
+}
+
+/// What kind of thing a [`Note`] reports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NoteKind {
+    /// A link or peer came or went.
+    Link,
+    /// A ground-station command went through.
+    Forwarded,
+    /// A ground-station command was dropped.
+    Dropped,
+    /// A monitor raised an alarm.
+    Alarm,
+    /// The guard commanded a mode (countermeasure or failsafe).
+    Countermeasure,
+    /// The autopilot answered a command of ours.
+    Ack,
+    /// A failsafe tripped.
+    Failsafe,
+    /// The vehicle changed: arming, mode, mission, a STATUSTEXT.
+    Vehicle,
+    /// Something went wrong.
+    Error,
+}
+
+/// One line of the guard's timeline.
+#[derive(Clone, Debug, Serialize)]
+pub struct Note {
+    /// Time since the start, seconds.
+    pub t: f64,
+    /// The tick.
+    pub tick: u64,
+    /// What it is.
+    pub kind: NoteKind,
+    /// What happened.
+    pub text: String,
+}
+
+/// A dropped command.
+#[derive(Clone, Debug, Serialize)]
+pub struct Dropped {
+    /// The tick.
+    pub tick: u64,
+    /// The command.
+    pub command: Command,
+    /// Why.
+    pub reason: String,
+}
+
+/// A mode command the guard sent.
+#[derive(Clone, Debug, Serialize)]
+pub struct ModeCommand {
+    /// The tick of the first attempt.
+    pub tick: u64,
+    /// The mode.
+    pub mode: u32,
+    /// Attempts so far.
+    pub attempts: u32,
+    /// The `MAV_RESULT` of the ack, if one came.
+    pub result: Option<u8>,
+    /// Why it was sent.
+    pub reason: String,
+}
+
+/// A point of the flown track.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct TrackPoint {
+    /// Time since the start, seconds.
+    pub t: f64,
+    /// Latitude, degrees.
+    pub lat: f64,
+    /// Longitude, degrees.
+    pub lon: f64,
+    /// Altitude above home, metres.
+    pub rel_alt_m: f64,
+    /// The flight mode.
+    pub mode: u32,
+    /// Whether a countermeasure or failsafe was active.
+    pub locked: bool,
+}
+
+/// What a run of the guard did.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct GuardReport {
+    /// Ticks run.
+    pub ticks: u64,
+    /// Alarms raised: tick and name.
+    pub alarms: Vec<(u64, String)>,
+    /// Dropped commands.
+    pub dropped: Vec<Dropped>,
+    /// Forwarded commands: tick and command.
+    pub forwarded: Vec<(u64, Command)>,
+    /// Mode commands sent to the autopilot.
+    pub mode_commands: Vec<ModeCommand>,
+    /// The failsafe, if one tripped.
+    pub failsafe: Option<Failsafe>,
+    /// Ground-station frames dropped because they did not decode.
+    pub undecodable_dropped: u64,
+    /// Each link's connection string and counters.
+    pub links: Vec<(String, LinkCounters)>,
+    /// The flown track, one point per tick with a position.
+    pub track: Vec<TrackPoint>,
+    /// The timeline.
+    pub notes: Vec<Note>,
+    /// The last telemetry.
+    pub telemetry: Telemetry,
+}
+
+struct Held {
+    command: Command,
+    link: usize,
+    peer: PeerId,
+    frame: Frame,
+}
+
+struct Pending {
+    mode: u32,
+    sent_at: Instant,
+    record: usize,
+    acked: bool,
+}
+
+/// A guard (or observer) ready to run.
+pub struct Guard<B: Bindings> {
+    config: GuardConfig,
+    runner: Runner<B>,
+    zones: ZoneMap,
+    autopilot: Link,
+    gcs: Vec<Link>,
+    rx: Receiver<LinkEvent>,
+    // Kept so that `rx` never disconnects, even with no links left.
+    _tx: Sender<LinkEvent>,
+    telemetry: Telemetry,
+    trace: Option<TraceWriter>,
+    notes: Option<Sender<Note>>,
+    report: GuardReport,
+    start: Instant,
+    tick: u64,
+    held: Vec<Held>,
+    events: Vec<TelemetryEvent>,
+    pending: Option<Pending>,
+    retry_after: Option<Instant>,
+    last_stream_request: Option<Instant>,
+    last_heartbeat_sent: Option<Instant>,
+    gcs_heartbeat: Option<Instant>,
+    locked: bool,
+}
+
+impl<B: Bindings> fmt::Debug for Guard<B> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Guard")
+            .field("autopilot", &self.autopilot)
+            .field("gcs", &self.gcs)
+            .field("tick", &self.tick)
+            .finish()
+    }
+}
+
+const AUTOPILOT: usize = 0;
+
+impl<B: Bindings> Guard<B> {
+    /// Opens the links: `autopilot` (index 0) and, in guard mode, the ground-station links
+    /// (an observer must have none).
+    pub fn new(
+        config: GuardConfig,
+        runner: Runner<B>,
+        zones: ZoneMap,
+        autopilot: &Endpoint,
+        gcs: &[Endpoint],
+    ) -> Result<Guard<B>, GuardError> {
+        config.check()?;
+        if config.observer && !gcs.is_empty() {
+            return Err(GuardError::Config(
+                "an observer has no ground-station links (it runs beside the ground station)".into(),
+            ));
+        }
+        let (tx, rx) = mpsc::channel();
+        let header = MavHeader {
+            system_id: config.system_id,
+            component_id: config.component_id,
+            sequence: 0,
+        };
+        let autopilot = Link::open(autopilot, AUTOPILOT, header, tx.clone())?;
+        let gcs = gcs
+            .iter()
+            .enumerate()
+            .map(|(i, e)| Link::open(e, i + 1, header, tx.clone()))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Guard {
+            telemetry: Telemetry::new(config.vehicle_system_id),
+            config,
+            runner,
+            zones,
+            autopilot,
+            gcs,
+            rx,
+            _tx: tx,
+            trace: None,
+            notes: None,
+            report: GuardReport::default(),
+            start: Instant::now(),
+            tick: 0,
+            held: Vec::new(),
+            events: Vec::new(),
+            pending: None,
+            retry_after: None,
+            last_stream_request: None,
+            last_heartbeat_sent: None,
+            gcs_heartbeat: None,
+            locked: false,
+        })
+    }
+
+    /// Writes one JSON line per tick to this trace.
+    pub fn with_trace(mut self, trace: TraceWriter) -> Self {
+        self.trace = Some(trace);
+        self
+    }
+
+    /// Sends every timeline note to this channel as it happens.
+    pub fn with_notes(mut self, notes: Sender<Note>) -> Self {
+        self.notes = Some(notes);
+        self
+    }
+
+    /// The local address of ground-station link `i` (for `tcpin:127.0.0.1:0`).
+    pub fn gcs_addr(&self, i: usize) -> Option<std::net::SocketAddr> {
+        self.gcs.get(i).and_then(|l| l.local_addr())
+    }
+
+    /// The runner.
+    pub fn runner(&self) -> &Runner<B> {
+        &self.runner
+    }
+
+    fn note(&mut self, kind: NoteKind, text: String) {
+        let n = Note {
+            t: self.start.elapsed().as_secs_f64(),
+            tick: self.tick,
+            kind,
+            text,
+        };
+        match kind {
+            NoteKind::Alarm | NoteKind::Failsafe | NoteKind::Error => {
+                tracing::error!(tick = n.tick, "{}", n.text)
+            }
+            NoteKind::Dropped | NoteKind::Countermeasure => tracing::warn!(tick = n.tick, "{}", n.text),
+            _ => tracing::info!(tick = n.tick, "{}", n.text),
+        }
+        if let Some(tx) = &self.notes {
+            let _ = tx.send(n.clone());
+        }
+        self.report.notes.push(n);
+    }
+
+    /// Runs until `stop` is set or `limit` has passed; returns what happened.
+    pub fn run(mut self, stop: &AtomicBool, limit: Option<Duration>) -> GuardReport {
+        self.start = Instant::now();
+        let period = Duration::from_secs_f64(1.0 / self.config.tick_hz);
+        let mut next_tick = self.start;
+        self.note(
+            NoteKind::Link,
+            format!(
+                "{} on {}{}",
+                if self.config.observer { "observer" } else { "guard" },
+                self.autopilot.endpoint(),
+                self.gcs
+                    .iter()
+                    .map(|l| format!(", ground station on {}", l.endpoint()))
+                    .collect::<String>()
+            ),
+        );
+        while !stop.load(Ordering::Relaxed) && limit.is_none_or(|l| self.start.elapsed() < l) {
+            let now = Instant::now();
+            if now >= next_tick {
+                self.do_tick(now);
+                next_tick += period;
+                if next_tick < now {
+                    // We fell behind (a slow trace disk, a stopped process): skip, do not burst.
+                    next_tick = now + period;
+                }
+                continue;
+            }
+            match self.rx.recv_timeout(next_tick - now) {
+                Ok(ev) => self.on_event(ev),
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => break,
+            }
+        }
+        self.report.ticks = self.tick;
+        self.report.failsafe = self.runner.failsafe().cloned();
+        self.report.telemetry = self.telemetry.clone();
+        let mut links = vec![(self.autopilot.endpoint().to_string(), self.autopilot.stats())];
+        links.extend(self.gcs.iter().map(|l| (l.endpoint().to_string(), l.stats())));
+        self.report.links = links;
+        if let Some(t) = &mut self.trace {
+            t.flush();
+        }
+        self.report
+    }
+
+    fn on_event(&mut self, ev: LinkEvent) {
+        match ev {
+            LinkEvent::Up { link, peer } => {
+                let name = self.link_name(link);
+                self.note(NoteKind::Link, format!("{name}: peer {peer} connected"));
+            }
+            LinkEvent::Down { link, peer, reason } => {
+                let name = self.link_name(link);
+                self.note(NoteKind::Link, format!("{name}: peer {peer} gone ({reason})"));
+            }
+            LinkEvent::Frame { link, peer, frame } if link == AUTOPILOT => self.from_autopilot(frame, peer),
+            LinkEvent::Frame { link, peer, frame } => self.from_gcs(link, peer, frame),
+        }
+    }
+
+    fn link_name(&self, link: usize) -> String {
+        if link == AUTOPILOT {
+            format!("autopilot {}", self.autopilot.endpoint())
+        } else {
+            match self.gcs.get(link - 1) {
+                Some(l) => format!("ground station {}", l.endpoint()),
+                None => format!("link {link}"),
+            }
+        }
+    }
+
+    fn from_autopilot(&mut self, frame: Frame, _peer: PeerId) {
+        let now = Instant::now();
+        let mut ours = false;
+        if let Some(msg) = &frame.message {
+            for e in self.telemetry.update(&frame.header, msg, now) {
+                let text = match &e {
+                    TelemetryEvent::Armed => Some("vehicle armed".to_string()),
+                    TelemetryEvent::Disarmed => Some("vehicle disarmed".to_string()),
+                    TelemetryEvent::ModeChanged { to, .. } => {
+                        Some(format!("vehicle mode {}", copter_mode::name(*to)))
+                    }
+                    TelemetryEvent::MissionChanged { from, to } => Some(format!(
+                        "vehicle mission changed: {} -> {} items",
+                        from.total, to.total
+                    )),
+                    TelemetryEvent::Text { text, .. } => Some(format!("vehicle says \"{text}\"")),
+                };
+                if let Some(t) = text {
+                    self.note(NoteKind::Vehicle, t);
+                }
+                self.events.push(e);
+            }
+            if let MavMessage::COMMAND_ACK(a) = msg {
+                ours = self.on_ack(a);
+            }
+        }
+        if !self.config.observer && !ours {
+            for l in &self.gcs {
+                l.send_raw(&frame.raw);
+            }
+        }
+    }
+
+    /// Handles an ack; returns whether it answers a command of ours.
+    fn on_ack(&mut self, a: &COMMAND_ACK_DATA) -> bool {
+        if a.command != MavCmd::MAV_CMD_DO_SET_MODE {
+            return false;
+        }
+        let to_us = (a.target_system == self.config.system_id
+            && a.target_component == self.config.component_id)
+            || (a.target_system == 0 && a.target_component == 0);
+        let Some(p) = &mut self.pending else {
+            return to_us && a.target_system != 0;
+        };
+        if !to_us || p.acked {
+            return to_us && a.target_system != 0;
+        }
+        let result = a.result as u8;
+        let mode = p.mode;
+        let record = p.record;
+        if a.result == MavResult::MAV_RESULT_ACCEPTED {
+            p.acked = true;
+        } else {
+            // Not accepted: send again once the ack timeout has passed.
+            p.sent_at = Instant::now() - Duration::from_secs_f64(self.config.command_timeout_s);
+        }
+        if let Some(r) = self.report.mode_commands.get_mut(record) {
+            r.result = Some(result);
+        }
+        self.note(
+            NoteKind::Ack,
+            format!("COMMAND_ACK DO_SET_MODE {}: {:?}", copter_mode::name(mode), a.result),
+        );
+        true
+    }
+
+    fn from_gcs(&mut self, link: usize, peer: PeerId, frame: Frame) {
+        if self.config.observer {
+            return;
+        }
+        let Some(msg) = &frame.message else {
+            self.report.undecodable_dropped += 1;
+            tracing::warn!(msg_id = frame.msg_id, "dropped a ground-station frame that does not decode");
+            return;
+        };
+        if let MavMessage::HEARTBEAT(_) = msg {
+            self.gcs_heartbeat = Some(Instant::now());
+        }
+        match classify(msg) {
+            Some(command) => self.held.push(Held {
+                command,
+                link,
+                peer,
+                frame,
+            }),
+            None => {
+                self.autopilot.send_raw(&frame.raw);
+            }
+        }
+    }
+
+    fn do_tick(&mut self, now: Instant) {
+        self.housekeeping(now);
+        self.check_links(now);
+        let held = std::mem::take(&mut self.held);
+        let events = std::mem::take(&mut self.events);
+        let commands: Vec<Command> = held.iter().map(|h| h.command.clone()).collect();
+        let obs = Observation {
+            tick: self.tick,
+            elapsed: now - self.start,
+            telemetry: &self.telemetry,
+            zones: &self.zones,
+            commands: &commands,
+            events: &events,
+            in_path: !self.config.observer,
+        };
+        let vehicle = vehicle_json(&obs);
+        let t = self.runner.tick(&obs);
+        if let Some(f) = &t.tripped {
+            self.note(NoteKind::Failsafe, format!("FAILSAFE: {} -> {:?}", f.reason, f.action));
+        }
+        for a in &t.actions.alarms {
+            self.report.alarms.push((self.tick, a.clone()));
+            self.note(NoteKind::Alarm, format!("ALARM {a}"));
+            self.status_to_gcs(MavSeverity::MAV_SEVERITY_CRITICAL, &format!("guard: ALARM {a}"));
+        }
+        self.locked = t.actions.lock;
+        // Verdicts: forward or drop the held commands, in the order they came.
+        for (h, v) in held.iter().zip(&t.verdicts) {
+            match v {
+                Verdict::Forward => {
+                    self.autopilot.send_raw(&h.frame.raw);
+                    self.report.forwarded.push((self.tick, h.command.clone()));
+                    self.note(NoteKind::Forwarded, format!("forwarded {}", h.command));
+                }
+                Verdict::Drop(reason) => {
+                    self.deny(h, reason);
+                    self.report.dropped.push(Dropped {
+                        tick: self.tick,
+                        command: h.command.clone(),
+                        reason: reason.clone(),
+                    });
+                    self.note(NoteKind::Dropped, format!("DROPPED {}: {reason}", h.command));
+                }
+            }
+        }
+        // A held command whose tick produced no verdict (only if the bindings broke the
+        // contract) is dropped: fail closed.
+        for h in held.iter().skip(t.verdicts.len()) {
+            self.deny(h, "no verdict");
+        }
+        self.carry_out(t.actions.mode.as_ref(), now);
+        if let Some(p) = self.telemetry.position {
+            self.report.track.push(TrackPoint {
+                t: (now - self.start).as_secs_f64(),
+                lat: p.lat,
+                lon: p.lon,
+                rel_alt_m: p.rel_alt_m,
+                mode: self.telemetry.mode.unwrap_or(u32::MAX),
+                locked: self.locked,
+            });
+        }
+        if let Some(tr) = &mut self.trace {
+            let line = json!({
+                "tick": self.tick,
+                "t_ms": (now - self.start).as_millis() as u64,
+                "vehicle": vehicle,
+                "commands": commands,
+                "events": events,
+                "machines": t.machines,
+                "actions": t.actions,
+                "verdicts": t.verdicts,
+                "failsafe": self.runner.failsafe(),
+            });
+            tr.write(&line);
+        }
+        self.tick += 1;
+    }
+
+    fn housekeeping(&mut self, now: Instant) {
+        let due = |last: Option<Instant>, every: f64| {
+            last.is_none_or(|l| now.duration_since(l).as_secs_f64() >= every)
+        };
+        if due(self.last_heartbeat_sent, 1.0) {
+            self.last_heartbeat_sent = Some(now);
+            let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+                custom_mode: 0,
+                mavtype: MavType::MAV_TYPE_ONBOARD_CONTROLLER,
+                autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
+                base_mode: MavModeFlag::empty(),
+                system_status: MavState::MAV_STATE_ACTIVE,
+                mavlink_version: 3,
+            });
+            self.autopilot.send(&hb);
+            for l in &self.gcs {
+                l.send(&hb);
+            }
+        }
+        // Ask for the streams until positions come, and again every 10 s (a rebooted
+        // autopilot forgets them).
+        let every = if self.telemetry.position.is_none() { 2.0 } else { 10.0 };
+        if self.telemetry.heartbeats > 0 && due(self.last_stream_request, every) {
+            self.last_stream_request = Some(now);
+            self.autopilot.send(&MavMessage::REQUEST_DATA_STREAM(REQUEST_DATA_STREAM_DATA {
+                req_message_rate: self.config.stream_rate_hz,
+                target_system: self.config.vehicle_system_id,
+                target_component: 1,
+                req_stream_id: 0,
+                start_stop: 1,
+            }));
+        }
+    }
+
+    fn check_links(&mut self, now: Instant) {
+        if self.runner.failsafe().is_some() {
+            return;
+        }
+        let limit = Duration::from_secs_f64(self.config.heartbeat_timeout_s);
+        if let Some(last) = self.telemetry.last_heartbeat {
+            let silent = now.duration_since(last);
+            if silent > limit {
+                let reason = FailsafeReason::LinkLost {
+                    link: format!("autopilot {}", self.autopilot.endpoint()),
+                    silent_ms: silent.as_millis() as u64,
+                };
+                if let Some(f) = self.runner.trip(reason, self.tick) {
+                    self.note(NoteKind::Failsafe, format!("FAILSAFE: {} -> {:?}", f.reason, f.action));
+                }
+                return;
+            }
+        }
+        if let (Some(t), Some(last)) = (self.config.gcs_heartbeat_timeout_s, self.gcs_heartbeat) {
+            let silent = now.duration_since(last);
+            if self.telemetry.armed && silent.as_secs_f64() > t {
+                let reason = FailsafeReason::LinkLost {
+                    link: "ground station".to_string(),
+                    silent_ms: silent.as_millis() as u64,
+                };
+                if let Some(f) = self.runner.trip(reason, self.tick) {
+                    self.note(NoteKind::Failsafe, format!("FAILSAFE: {} -> {:?}", f.reason, f.action));
+                }
+            }
+        }
+    }
+
+    /// Commands the requested mode while the vehicle is armed and elsewhere, with ack wait and
+    /// retries.
+    fn carry_out(&mut self, request: Option<&crate::runner::ModeRequest>, now: Instant) {
+        let Some(req) = request else {
+            self.pending = None;
+            return;
+        };
+        let current = self.telemetry.mode;
+        let satisfied = current == Some(req.mode)
+            || (req.mode == copter_mode::RTL && current == Some(copter_mode::LAND));
+        // Disarmed (landed) or never heard from: nothing to command. A lost link still gets
+        // the command: the link may be lost in one direction only.
+        let heard = self.telemetry.heartbeats > 0;
+        if satisfied || !heard || (!self.telemetry.armed && self.runner.failsafe().is_none_or(|f| !matches!(f.reason, FailsafeReason::LinkLost { .. }))) {
+            self.pending = None;
+            return;
+        }
+        if let Some(until) = self.retry_after {
+            if now < until {
+                return;
+            }
+            self.retry_after = None;
+        }
+        let timeout = Duration::from_secs_f64(self.config.command_timeout_s);
+        let send = match &self.pending {
+            Some(p) if p.mode == req.mode => {
+                if p.acked {
+                    // Accepted; give the heartbeat time to show it, then insist.
+                    now.duration_since(p.sent_at) > timeout * 3
+                } else {
+                    now.duration_since(p.sent_at) > timeout
+                }
+            }
+            _ => true,
+        };
+        if !send {
+            return;
+        }
+        let record = match &self.pending {
+            Some(p) if p.mode == req.mode => {
+                let r = p.record;
+                let attempts = self.report.mode_commands.get(r).map_or(0, |m| m.attempts);
+                if attempts > self.config.command_retries {
+                    let text = format!(
+                        "no ack for DO_SET_MODE {} after {attempts} attempts; trying again in 2 s",
+                        copter_mode::name(req.mode)
+                    );
+                    self.note(NoteKind::Error, text);
+                    self.pending = None;
+                    self.retry_after = Some(now + Duration::from_secs(2));
+                    return;
+                }
+                r
+            }
+            _ => {
+                self.report.mode_commands.push(ModeCommand {
+                    tick: self.tick,
+                    mode: req.mode,
+                    attempts: 0,
+                    result: None,
+                    reason: req.reason.clone(),
+                });
+                self.report.mode_commands.len() - 1
+            }
+        };
+        let cmd = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED.bits() as f32,
+            param2: req.mode as f32,
+            command: MavCmd::MAV_CMD_DO_SET_MODE,
+            target_system: self.config.vehicle_system_id,
+            target_component: 1,
+            confirmation: self.report.mode_commands.get(record).map_or(0, |m| m.attempts.min(255) as u8),
+            ..Default::default()
+        });
+        let reached = self.autopilot.send(&cmd);
+        let attempts = match self.report.mode_commands.get_mut(record) {
+            Some(m) => {
+                m.attempts += 1;
+                m.attempts
+            }
+            None => 1,
+        };
+        self.pending = Some(Pending {
+            mode: req.mode,
+            sent_at: now,
+            record,
+            acked: false,
+        });
+        let text = format!(
+            "COMMAND_LONG DO_SET_MODE {} (attempt {attempts}{}): {}",
+            copter_mode::name(req.mode),
+            if reached == 0 { ", link down" } else { "" },
+            req.reason
+        );
+        self.note(NoteKind::Countermeasure, text);
+        if attempts == 1 {
+            self.status_to_gcs(
+                MavSeverity::MAV_SEVERITY_CRITICAL,
+                &format!("guard: {} ({})", copter_mode::name(req.mode), req.reason),
+            );
+        }
+    }
+
+    fn status_to_gcs(&self, severity: MavSeverity, text: &str) {
+        let mut t = [0u8; 50];
+        let b = text.as_bytes();
+        let n = b.len().min(50);
+        t[..n].copy_from_slice(&b[..n]);
+        let msg = MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+            severity,
+            text: t.into(),
+            ..Default::default()
+        });
+        for l in &self.gcs {
+            l.send(&msg);
+        }
+    }
+
+    /// Answers a dropped command so that the sender does not wait for it.
+    fn deny(&self, h: &Held, reason: &str) {
+        let Some(l) = h.link.checked_sub(1).and_then(|i| self.gcs.get(i)) else {
+            return;
+        };
+        let (ts, tc) = (h.frame.header.system_id, h.frame.header.component_id);
+        let reply = match &h.frame.message {
+            Some(MavMessage::COMMAND_LONG(c)) => Some(command_denied(c.command, ts, tc)),
+            Some(MavMessage::COMMAND_INT(c)) => Some(command_denied(c.command, ts, tc)),
+            Some(MavMessage::MISSION_COUNT(_))
+            | Some(MavMessage::MISSION_CLEAR_ALL(_))
+            | Some(MavMessage::MISSION_WRITE_PARTIAL_LIST(_))
+            | Some(MavMessage::MISSION_ITEM_INT(_))
+            | Some(MavMessage::MISSION_ITEM(_)) => Some(MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+                target_system: ts,
+                target_component: tc,
+                mavtype: MavMissionResult::MAV_MISSION_DENIED,
+                ..Default::default()
+            })),
+            _ => None,
+        };
+        if let Some(r) = reply {
+            l.send_to(h.peer, &r);
+        }
+        let mut t = [0u8; 50];
+        let text = format!("guard: denied {}: {reason}", h.command);
+        let b = text.as_bytes();
+        let n = b.len().min(50);
+        t[..n].copy_from_slice(&b[..n]);
+        l.send_to(
+            h.peer,
+            &MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+                severity: MavSeverity::MAV_SEVERITY_WARNING,
+                text: t.into(),
+                ..Default::default()
+            }),
+        );
+    }
+}
+
+fn command_denied(command: MavCmd, ts: u8, tc: u8) -> MavMessage {
+    MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+        command,
+        result: MavResult::MAV_RESULT_DENIED,
+        target_system: ts,
+        target_component: tc,
+        ..Default::default()
+    })
+}
+
+fn vehicle_json(obs: &Observation<'_>) -> serde_json::Value {
+    let t = obs.telemetry;
+    json!({
+        "armed": t.armed,
+        "mode": t.mode_name(),
+        "lat": t.position.map(|p| p.lat),
+        "lon": t.position.map(|p| p.lon),
+        "rel_alt_m": t.position.map(|p| (p.rel_alt_m * 10.0).round() / 10.0),
+        "zone": obs.zone(),
+        "nofly": obs.in_nofly(),
+        "mission": t.mission,
+        "battery_pct": t.battery.and_then(|b| b.remaining_pct),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn classifies_commands() {
+        let long = |command, p1, p2, p7| {
+            MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                command,
+                param1: p1,
+                param2: p2,
+                param7: p7,
+                ..Default::default()
+            })
+        };
+        assert_eq!(classify(&long(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0, 0.0)), Some(Command::Arm));
+        assert_eq!(
+            classify(&long(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 0.0, 21196.0, 0.0)),
+            Some(Command::Disarm { force: true })
+        );
+        assert_eq!(
+            classify(&long(MavCmd::MAV_CMD_DO_SET_MODE, 1.0, 3.0, 0.0)),
+            Some(Command::SetMode(copter_mode::AUTO))
+        );
+        assert_eq!(
+            classify(&long(MavCmd::MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, 20.0)),
+            Some(Command::Takeoff { alt_m: 20.0 })
+        );
+        assert_eq!(classify(&long(MavCmd::MAV_CMD_REQUEST_MESSAGE, 33.0, 0.0, 0.0)), None);
+        assert_eq!(
+            classify(&MavMessage::MISSION_CLEAR_ALL(Default::default())),
+            Some(Command::MissionClear)
+        );
+        let p = MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_id: "RTL_ALT".into(),
+            param_value: 5.0,
+            ..Default::default()
+        });
+        assert_eq!(
+            classify(&p),
+            Some(Command::ParamSet {
+                name: "RTL_ALT".into(),
+                value: 5.0
+            })
+        );
+        assert_eq!(classify(&MavMessage::HEARTBEAT(Default::default())), None);
+        assert_eq!(Command::MissionStart.target_mode(), Some(copter_mode::AUTO));
+        assert_eq!(Command::ParamSet { name: "X".into(), value: 0.0 }.class(), CommandClass::Param);
+    }
+
+    #[test]
+    fn config_defaults_and_checks() {
+        let c: GuardConfig = toml::from_str("tick_hz = 20.0\nfailsafe = \"LAND\"").unwrap();
+        assert_eq!(c.tick_hz, 20.0);
+        assert_eq!(c.failsafe, crate::runner::SafeAction::Land);
+        assert_eq!(c.command_retries, 3);
+        assert!(toml::from_str::<GuardConfig>("tick_hz = 20.0\nbogus = 1").is_err());
+        let bad = GuardConfig {
+            tick_hz: 0.0,
+            ..GuardConfig::default()
+        };
+        assert!(bad.check().is_err());
+    }
+}

@@ -1,0 +1,794 @@
+//! MAVLink links: connection strings, framing that counts what it drops, and the transports
+//! (TCP client and server, UDP in and out, serial ports).
+//!
+//! Messages are the `mavlink` crate's ardupilotmega dialect ([`MavMessage`]); frames are cut
+//! from the byte stream here rather than by the crate's connections, because those skip
+//! malformed data silently and a guard must count it. Every received frame keeps its raw bytes
+//! so that a guard forwards exactly what it was sent (sender ids, sequence numbers and a
+//! signature included).
+//!
+//! A [`Link`] runs one reader thread per socket (or per accepted client) and hands
+//! [`LinkEvent`]s to a channel shared by all links, so that one loop can wait on several links
+//! with one timeout. Nothing here panics on network input: bad frames are counted in
+//! [`LinkStats`] and dropped.
+// ArduPilot still sends and expects messages that MAVLink has deprecated (SET_MODE,
+// REQUEST_DATA_STREAM, MISSION_ITEM, MISSION_REQUEST, MISSION_SET_CURRENT).
+#![allow(deprecated)]
+
+use std::collections::HashMap;
+use std::fmt;
+use std::io::{self, Read, Write};
+use std::net::{SocketAddr, TcpListener, TcpStream, ToSocketAddrs, UdpSocket};
+use std::str::FromStr;
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, AtomicU8, Ordering};
+use std::sync::mpsc::Sender;
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::thread;
+use std::time::Duration;
+use std::prelude::rust_2021::*;
+use std::format;
+
+pub use mavlink::ardupilotmega::MavMessage;
+pub use mavlink::{MavHeader, MavlinkVersion, Message};
+
+/// How long a blocking read waits before the reader thread looks at the stop flag again.
+const POLL: Duration = Duration::from_millis(100);
+
+/// The largest MAVLink frame: a signed MAVLink 2 frame with a 255-byte payload.
+pub const MAX_FRAME: usize = 10 + 255 + 2 + 13;
+
+/// A MAVLink connection string, in the forms MAVProxy and the `mavlink` crate use.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Endpoint {
+    /// `tcpout:HOST:PORT`: connect to a TCP server (SITL's 5760), reconnecting when it drops.
+    TcpOut(String),
+    /// `tcpin:HOST:PORT`: listen for TCP clients; every client is a peer.
+    TcpIn(String),
+    /// `udpin:HOST:PORT`: bind a UDP socket; every sender address is a peer.
+    UdpIn(String),
+    /// `udpout:HOST:PORT`: send to a UDP address and read its answers.
+    UdpOut(String),
+    /// `serial:PATH:BAUD`: a serial port.
+    Serial {
+        /// The device, e.g. `/dev/ttyACM0`.
+        path: String,
+        /// The baud rate.
+        baud: u32,
+    },
+}
+
+impl FromStr for Endpoint {
+    type Err = LinkError;
+
+    fn from_str(s: &str) -> Result<Self, LinkError> {
+        let bad = |why: &str| LinkError::Address(format!("`{s}`: {why}"));
+        let (kind, rest) = s
+            .split_once(':')
+            .ok_or_else(|| bad("expected KIND:ADDRESS, e.g. tcpout:127.0.0.1:5760"))?;
+        let host_port = |rest: &str| -> Result<String, LinkError> {
+            match rest.rsplit_once(':') {
+                Some((host, port)) if !host.is_empty() && port.parse::<u16>().is_ok() => {
+                    Ok(rest.to_string())
+                }
+                _ => Err(bad("expected HOST:PORT")),
+            }
+        };
+        match kind {
+            "tcpout" | "tcp" => Ok(Endpoint::TcpOut(host_port(rest)?)),
+            "tcpin" => Ok(Endpoint::TcpIn(host_port(rest)?)),
+            "udpin" | "udp" => Ok(Endpoint::UdpIn(host_port(rest)?)),
+            "udpout" => Ok(Endpoint::UdpOut(host_port(rest)?)),
+            "serial" => {
+                let (path, baud) = rest
+                    .rsplit_once(':')
+                    .ok_or_else(|| bad("expected serial:PATH:BAUD"))?;
+                let baud = baud.parse().map_err(|_| bad("the baud rate is not a number"))?;
+                if path.is_empty() {
+                    return Err(bad("the serial port path is empty"));
+                }
+                Ok(Endpoint::Serial {
+                    path: path.to_string(),
+                    baud,
+                })
+            }
+            _ => Err(bad(
+                "unknown kind (tcpout, tcpin, udpin, udpout or serial)",
+            )),
+        }
+    }
+}
+
+impl fmt::Display for Endpoint {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Endpoint::TcpOut(a) => write!(f, "tcpout:{a}"),
+            Endpoint::TcpIn(a) => write!(f, "tcpin:{a}"),
+            Endpoint::UdpIn(a) => write!(f, "udpin:{a}"),
+            Endpoint::UdpOut(a) => write!(f, "udpout:{a}"),
+            Endpoint::Serial { path, baud } => write!(f, "serial:{path}:{baud}"),
+        }
+    }
+}
+
+/// An error opening or using a link.
+#[derive(Debug)]
+pub enum LinkError {
+    /// The connection string is not understood.
+    Address(String),
+    /// The operating system refused (bind, connect, open).
+    Io(String, io::Error),
+}
+
+impl fmt::Display for LinkError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            LinkError::Address(m) => write!(f, "bad connection string {m}"),
+            LinkError::Io(what, e) => write!(f, "{what}: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for LinkError {}
+
+/// One frame with a valid checksum.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    /// MAVLink 1 or 2.
+    pub version: MavlinkVersion,
+    /// Sender and sequence number.
+    pub header: MavHeader,
+    /// The message id.
+    pub msg_id: u32,
+    /// The decoded message; `None` when the checksum is right but the payload does not decode
+    /// (an enum value this dialect does not know), counted as `undecodable`.
+    pub message: Option<MavMessage>,
+    /// The frame as received, for forwarding.
+    pub raw: Vec<u8>,
+}
+
+/// What a link counts, updated by its reader threads.
+#[derive(Debug, Default)]
+pub struct LinkStats {
+    frames: AtomicU64,
+    bad_crc: AtomicU64,
+    bad_header: AtomicU64,
+    unknown_id: AtomicU64,
+    undecodable: AtomicU64,
+    junk_bytes: AtomicU64,
+    sent: AtomicU64,
+    send_errors: AtomicU64,
+}
+
+/// A snapshot of [`LinkStats`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct LinkCounters {
+    /// Frames with a valid checksum (decoded or not).
+    pub frames: u64,
+    /// Frames dropped for a wrong checksum.
+    pub bad_crc: u64,
+    /// Frames dropped for an impossible header (unknown incompatibility flags).
+    pub bad_header: u64,
+    /// Frames dropped because the message id is not in the dialect (their checksum cannot be
+    /// checked).
+    pub unknown_id: u64,
+    /// Frames with a valid checksum whose payload did not decode.
+    pub undecodable: u64,
+    /// Bytes skipped while looking for a start marker.
+    pub junk_bytes: u64,
+    /// Frames sent.
+    pub sent: u64,
+    /// Sends that failed.
+    pub send_errors: u64,
+}
+
+impl LinkCounters {
+    /// Malformed frames: dropped before delivery (checksum, header or unknown id).
+    pub fn malformed(&self) -> u64 {
+        self.bad_crc + self.bad_header + self.unknown_id
+    }
+}
+
+impl LinkStats {
+    /// The counters now.
+    pub fn snapshot(&self) -> LinkCounters {
+        let g = |a: &AtomicU64| a.load(Ordering::Relaxed);
+        LinkCounters {
+            frames: g(&self.frames),
+            bad_crc: g(&self.bad_crc),
+            bad_header: g(&self.bad_header),
+            unknown_id: g(&self.unknown_id),
+            undecodable: g(&self.undecodable),
+            junk_bytes: g(&self.junk_bytes),
+            sent: g(&self.sent),
+            send_errors: g(&self.send_errors),
+        }
+    }
+}
+
+fn bump(a: &AtomicU64, n: u64) {
+    a.fetch_add(n, Ordering::Relaxed);
+}
+
+/// Cuts frames out of a byte stream: finds the start marker, checks the length, the
+/// incompatibility flags and the checksum (with the dialect's CRC_EXTRA), and decodes.
+/// Bad data is skipped one byte at a time, so a frame that follows garbage is still found.
+#[derive(Debug)]
+pub struct Framer {
+    buf: Vec<u8>,
+    stats: Arc<LinkStats>,
+}
+
+impl Framer {
+    /// A framer that counts into `stats`.
+    pub fn new(stats: Arc<LinkStats>) -> Framer {
+        Framer {
+            buf: Vec::with_capacity(2 * MAX_FRAME),
+            stats,
+        }
+    }
+
+    /// Appends received bytes.
+    pub fn push(&mut self, bytes: &[u8]) {
+        self.buf.extend_from_slice(bytes);
+    }
+
+    /// The next complete frame, or `None` when more bytes are needed.
+    pub fn next_frame(&mut self) -> Option<Frame> {
+        loop {
+            let start = self.buf.iter().position(|&b| b == 0xFD || b == 0xFE);
+            match start {
+                None => {
+                    bump(&self.stats.junk_bytes, self.buf.len() as u64);
+                    self.buf.clear();
+                    return None;
+                }
+                Some(0) => {}
+                Some(k) => {
+                    bump(&self.stats.junk_bytes, k as u64);
+                    self.buf.drain(..k);
+                }
+            }
+            match self.try_frame() {
+                Cut::Need => return None,
+                Cut::Skip => {
+                    // Not a frame at this marker: resynchronize from the next byte.
+                    self.buf.drain(..1);
+                }
+                Cut::Frame(f, len) => {
+                    self.buf.drain(..len);
+                    bump(&self.stats.frames, 1);
+                    return Some(f);
+                }
+            }
+        }
+    }
+
+    fn try_frame(&mut self) -> Cut {
+        let b = &self.buf;
+        let v2 = b[0] == 0xFD;
+        let head = if v2 { 10 } else { 6 };
+        if b.len() < head {
+            return Cut::Need;
+        }
+        let len = b[1] as usize;
+        let (seq, sys, comp, id, signed) = if v2 {
+            let incompat = b[2];
+            if incompat & !0x01 != 0 {
+                bump(&self.stats.bad_header, 1);
+                return Cut::Skip;
+            }
+            let id = b[7] as u32 | (b[8] as u32) << 8 | (b[9] as u32) << 16;
+            (b[4], b[5], b[6], id, incompat & 0x01 != 0)
+        } else {
+            (b[2], b[3], b[4], b[5] as u32, false)
+        };
+        let total = head + len + 2 + if signed { 13 } else { 0 };
+        if b.len() < total {
+            return Cut::Need;
+        }
+        if MavMessage::default_message_from_id(id).is_none() {
+            bump(&self.stats.unknown_id, 1);
+            return Cut::Skip;
+        }
+        let crc_got = u16::from_le_bytes([b[head + len], b[head + len + 1]]);
+        let crc_want = mavlink::calculate_crc(&b[1..head + len], MavMessage::extra_crc(id));
+        if crc_got != crc_want {
+            bump(&self.stats.bad_crc, 1);
+            return Cut::Skip;
+        }
+        let version = if v2 {
+            MavlinkVersion::V2
+        } else {
+            MavlinkVersion::V1
+        };
+        let payload = &b[head..head + len];
+        let message = match MavMessage::parse(version, id, payload) {
+            Ok(m) => Some(m),
+            Err(_) => decode_leniently(id, payload),
+        };
+        if message.is_none() {
+            bump(&self.stats.undecodable, 1);
+        }
+        Cut::Frame(
+            Frame {
+                version,
+                header: MavHeader {
+                    system_id: sys,
+                    component_id: comp,
+                    sequence: seq,
+                },
+                msg_id: id,
+                message,
+                raw: b[..total].to_vec(),
+            },
+            total,
+        )
+    }
+}
+
+enum Cut {
+    Need,
+    Skip,
+    Frame(Frame, usize),
+}
+
+/// Messages whose strict decoding fails for a reason that does not matter to us. SET_MODE's
+/// `base_mode` is typed as the `MAV_MODE` enum, but ground stations send the flag
+/// `MAV_MODE_FLAG_CUSTOM_MODE_ENABLED` (1) there, which that enum does not have.
+fn decode_leniently(id: u32, payload: &[u8]) -> Option<MavMessage> {
+    use mavlink::ardupilotmega::{MavMode, SET_MODE_DATA};
+    if id == 11 {
+        let mut p = [0u8; 6];
+        let n = payload.len().min(6);
+        p[..n].copy_from_slice(&payload[..n]);
+        return Some(MavMessage::SET_MODE(SET_MODE_DATA {
+            custom_mode: u32::from_le_bytes([p[0], p[1], p[2], p[3]]),
+            target_system: p[4],
+            // Only the custom mode is read from SET_MODE by ArduPilot.
+            base_mode: MavMode::MAV_MODE_PREFLIGHT,
+        }));
+    }
+    None
+}
+
+/// Encodes a message as a MAVLink 2 frame.
+pub fn encode(header: MavHeader, msg: &MavMessage) -> Vec<u8> {
+    let mut raw = mavlink::MAVLinkV2MessageRaw::new();
+    raw.serialize_message(header, msg);
+    raw.raw_bytes().to_vec()
+}
+
+/// Which of a link's peers (a TCP client, a UDP sender, or the one remote end).
+pub type PeerId = u32;
+
+/// What a link hands to its channel.
+#[derive(Debug)]
+pub enum LinkEvent {
+    /// A frame with a valid checksum.
+    Frame {
+        /// The link's index, as given to [`Link::open`].
+        link: usize,
+        /// The peer it came from.
+        peer: PeerId,
+        /// The frame.
+        frame: Frame,
+    },
+    /// A peer connected (or a TCP client link connected).
+    Up {
+        /// The link.
+        link: usize,
+        /// The peer.
+        peer: PeerId,
+    },
+    /// A peer went away.
+    Down {
+        /// The link.
+        link: usize,
+        /// The peer.
+        peer: PeerId,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// How a link writes to one peer.
+enum Writer {
+    Tcp(TcpStream),
+    Udp(Arc<UdpSocket>, SocketAddr),
+    Serial(Box<dyn serialport::SerialPort>),
+}
+
+impl Writer {
+    fn write(&mut self, bytes: &[u8]) -> io::Result<()> {
+        match self {
+            Writer::Tcp(s) => s.write_all(bytes),
+            Writer::Udp(s, a) => s.send_to(bytes, *a).map(|_| ()),
+            Writer::Serial(p) => p.write_all(bytes),
+        }
+    }
+}
+
+struct Shared {
+    index: usize,
+    endpoint: Endpoint,
+    stats: Arc<LinkStats>,
+    stop: AtomicBool,
+    peers: Mutex<HashMap<PeerId, Writer>>,
+    next_peer: AtomicU32,
+    seq: AtomicU8,
+    header: MavHeader,
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    // A poisoned lock only means a thread panicked while holding it; the map is still usable.
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+impl Shared {
+    fn add_peer(&self, w: Writer, tx: &Sender<LinkEvent>) -> PeerId {
+        let id = self.next_peer.fetch_add(1, Ordering::Relaxed);
+        lock(&self.peers).insert(id, w);
+        let _ = tx.send(LinkEvent::Up {
+            link: self.index,
+            peer: id,
+        });
+        id
+    }
+
+    fn drop_peer(&self, peer: PeerId, reason: String, tx: &Sender<LinkEvent>) {
+        if lock(&self.peers).remove(&peer).is_some() {
+            tracing::info!(link = %self.endpoint, peer, %reason, "peer down");
+            let _ = tx.send(LinkEvent::Down {
+                link: self.index,
+                peer,
+                reason,
+            });
+        }
+    }
+
+    /// Reads from `r` until the stop flag, an error or the end, delivering frames.
+    fn pump(&self, peer: PeerId, r: &mut dyn Read, tx: &Sender<LinkEvent>) -> String {
+        let mut framer = Framer::new(self.stats.clone());
+        let mut buf = [0u8; 4096];
+        while !self.stop.load(Ordering::Relaxed) {
+            match r.read(&mut buf) {
+                Ok(0) => return "closed by the peer".to_string(),
+                Ok(n) => {
+                    framer.push(&buf[..n]);
+                    while let Some(frame) = framer.next_frame() {
+                        let ev = LinkEvent::Frame {
+                            link: self.index,
+                            peer,
+                            frame,
+                        };
+                        if tx.send(ev).is_err() {
+                            return "nobody listens".to_string();
+                        }
+                    }
+                }
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut | io::ErrorKind::Interrupted
+                    ) => {}
+                Err(e) => return e.to_string(),
+            }
+        }
+        "link closed".to_string()
+    }
+}
+
+/// One MAVLink link: a socket or port with its peers, reader threads and counters.
+pub struct Link {
+    shared: Arc<Shared>,
+    local: Option<SocketAddr>,
+}
+
+impl fmt::Debug for Link {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Link")
+            .field("endpoint", &self.shared.endpoint)
+            .field("local", &self.local)
+            .finish()
+    }
+}
+
+impl Link {
+    /// Opens `endpoint` as link number `index`; frames and peer changes go to `tx`. Messages
+    /// this link writes with [`Link::send`] carry `header`'s system and component ids.
+    ///
+    /// `tcpout` connects once here (an error if nobody listens) and reconnects in the
+    /// background if the connection drops.
+    pub fn open(
+        endpoint: &Endpoint,
+        index: usize,
+        header: MavHeader,
+        tx: Sender<LinkEvent>,
+    ) -> Result<Link, LinkError> {
+        let shared = Arc::new(Shared {
+            index,
+            endpoint: endpoint.clone(),
+            stats: Arc::new(LinkStats::default()),
+            stop: AtomicBool::new(false),
+            peers: Mutex::new(HashMap::new()),
+            next_peer: AtomicU32::new(0),
+            seq: AtomicU8::new(0),
+            header,
+        });
+        let io_err = |what: &str| {
+            let what = format!("{what} {endpoint}");
+            move |e| LinkError::Io(what, e)
+        };
+        let local = match endpoint {
+            Endpoint::TcpOut(addr) => {
+                let addr = resolve(addr)?;
+                let stream = TcpStream::connect_timeout(&addr, Duration::from_secs(3))
+                    .map_err(io_err("connect"))?;
+                let local = stream.local_addr().ok();
+                let s = shared.clone();
+                thread::Builder::new()
+                    .name(format!("link-{index}-tcpout"))
+                    .spawn(move || tcp_client(s, addr, stream, tx))
+                    .map_err(io_err("spawn reader for"))?;
+                local
+            }
+            Endpoint::TcpIn(addr) => {
+                let listener = TcpListener::bind(resolve(addr)?).map_err(io_err("bind"))?;
+                listener.set_nonblocking(true).map_err(io_err("configure"))?;
+                let local = listener.local_addr().ok();
+                let s = shared.clone();
+                thread::Builder::new()
+                    .name(format!("link-{index}-tcpin"))
+                    .spawn(move || tcp_server(s, listener, tx))
+                    .map_err(io_err("spawn listener for"))?;
+                local
+            }
+            Endpoint::UdpIn(addr) | Endpoint::UdpOut(addr) => {
+                let target = resolve(addr)?;
+                let inbound = matches!(endpoint, Endpoint::UdpIn(_));
+                let bind: SocketAddr = if inbound {
+                    target
+                } else if target.is_ipv4() {
+                    SocketAddr::from(([0, 0, 0, 0], 0))
+                } else {
+                    SocketAddr::from(([0u16; 8], 0))
+                };
+                let sock = UdpSocket::bind(bind).map_err(io_err("bind"))?;
+                sock.set_read_timeout(Some(POLL)).map_err(io_err("configure"))?;
+                let sock = Arc::new(sock);
+                let local = sock.local_addr().ok();
+                if !inbound {
+                    shared.add_peer(Writer::Udp(sock.clone(), target), &tx);
+                }
+                let s = shared.clone();
+                thread::Builder::new()
+                    .name(format!("link-{index}-udp"))
+                    .spawn(move || udp_reader(s, sock, inbound, tx))
+                    .map_err(io_err("spawn reader for"))?;
+                local
+            }
+            Endpoint::Serial { path, baud } => {
+                let port = serialport::new(path.as_str(), *baud)
+                    .timeout(POLL)
+                    .open()
+                    .map_err(|e| LinkError::Io(format!("open {endpoint}"), io::Error::other(e)))?;
+                let writer = port
+                    .try_clone()
+                    .map_err(|e| LinkError::Io(format!("open {endpoint}"), io::Error::other(e)))?;
+                let peer = shared.add_peer(Writer::Serial(writer), &tx);
+                let s = shared.clone();
+                let mut port = port;
+                thread::Builder::new()
+                    .name(format!("link-{index}-serial"))
+                    .spawn(move || {
+                        let reason = s.pump(peer, &mut port, &tx);
+                        s.drop_peer(peer, reason, &tx);
+                    })
+                    .map_err(io_err("spawn reader for"))?;
+                None
+            }
+        };
+        tracing::info!(link = %endpoint, ?local, "link open");
+        Ok(Link { shared, local })
+    }
+
+    /// The connection string.
+    pub fn endpoint(&self) -> &Endpoint {
+        &self.shared.endpoint
+    }
+
+    /// The local socket address (for `tcpin:127.0.0.1:0`, the port the system chose).
+    pub fn local_addr(&self) -> Option<SocketAddr> {
+        self.local
+    }
+
+    /// The counters.
+    pub fn stats(&self) -> LinkCounters {
+        self.shared.stats.snapshot()
+    }
+
+    /// How many peers are connected now.
+    pub fn peer_count(&self) -> usize {
+        lock(&self.shared.peers).len()
+    }
+
+    /// Sends a message of our own (MAVLink 2, this link's ids, its next sequence number) to
+    /// every peer. Returns how many peers it reached.
+    pub fn send(&self, msg: &MavMessage) -> usize {
+        self.send_raw(&self.encode(msg))
+    }
+
+    /// Sends a message of our own to one peer; `false` if that peer is gone or the write fails.
+    pub fn send_to(&self, peer: PeerId, msg: &MavMessage) -> bool {
+        self.send_raw_to(peer, &self.encode(msg))
+    }
+
+    fn encode(&self, msg: &MavMessage) -> Vec<u8> {
+        let mut header = self.shared.header;
+        header.sequence = self.shared.seq.fetch_add(1, Ordering::Relaxed);
+        encode(header, msg)
+    }
+
+    /// Sends bytes as they are (a forwarded frame) to every peer. Returns how many it reached.
+    pub fn send_raw(&self, bytes: &[u8]) -> usize {
+        let mut peers = lock(&self.shared.peers);
+        let mut reached = 0;
+        let mut dead = Vec::new();
+        for (id, w) in peers.iter_mut() {
+            match w.write(bytes) {
+                Ok(()) => reached += 1,
+                Err(e) => {
+                    bump(&self.shared.stats.send_errors, 1);
+                    // UDP errors (e.g. a closed port answered with ICMP) do not end the peer.
+                    if !matches!(w, Writer::Udp(..)) {
+                        dead.push((*id, e.to_string()));
+                    }
+                }
+            }
+        }
+        for (id, _) in &dead {
+            peers.remove(id);
+        }
+        drop(peers);
+        for (id, e) in dead {
+            tracing::info!(link = %self.shared.endpoint, peer = id, error = %e, "peer dropped after a failed write");
+        }
+        bump(&self.shared.stats.sent, reached as u64);
+        reached
+    }
+
+    /// Sends bytes as they are to one peer.
+    pub fn send_raw_to(&self, peer: PeerId, bytes: &[u8]) -> bool {
+        let mut peers = lock(&self.shared.peers);
+        let ok = match peers.get_mut(&peer) {
+            Some(w) => w.write(bytes).is_ok(),
+            None => false,
+        };
+        if ok {
+            bump(&self.shared.stats.sent, 1);
+        } else {
+            bump(&self.shared.stats.send_errors, 1);
+        }
+        ok
+    }
+
+    /// Stops the reader threads and closes the sockets (also done on drop).
+    pub fn close(&self) {
+        self.shared.stop.store(true, Ordering::Relaxed);
+        let mut peers = lock(&self.shared.peers);
+        for (_, w) in peers.iter_mut() {
+            if let Writer::Tcp(s) = w {
+                let _ = s.shutdown(std::net::Shutdown::Both);
+            }
+        }
+        peers.clear();
+    }
+}
+
+impl Drop for Link {
+    fn drop(&mut self) {
+        self.close();
+    }
+}
+
+fn resolve(addr: &str) -> Result<SocketAddr, LinkError> {
+    addr.to_socket_addrs()
+        .map_err(|e| LinkError::Io(format!("resolve {addr}"), e))?
+        .next()
+        .ok_or_else(|| LinkError::Address(format!("`{addr}` resolves to nothing")))
+}
+
+fn tcp_client(s: Arc<Shared>, addr: SocketAddr, first: TcpStream, tx: Sender<LinkEvent>) {
+    let mut stream = Some(first);
+    while !s.stop.load(Ordering::Relaxed) {
+        let st = match stream.take() {
+            Some(st) => st,
+            None => match TcpStream::connect_timeout(&addr, Duration::from_secs(1)) {
+                Ok(st) => st,
+                Err(_) => {
+                    thread::sleep(Duration::from_millis(500));
+                    continue;
+                }
+            },
+        };
+        let _ = st.set_nodelay(true);
+        if st.set_read_timeout(Some(POLL)).is_err() {
+            continue;
+        }
+        let Ok(w) = st.try_clone() else { continue };
+        let peer = s.add_peer(Writer::Tcp(w), &tx);
+        let mut r = st;
+        let reason = s.pump(peer, &mut r, &tx);
+        s.drop_peer(peer, reason, &tx);
+    }
+}
+
+fn tcp_server(s: Arc<Shared>, listener: TcpListener, tx: Sender<LinkEvent>) {
+    while !s.stop.load(Ordering::Relaxed) {
+        match listener.accept() {
+            Ok((st, from)) => {
+                let _ = st.set_nodelay(true);
+                let _ = st.set_nonblocking(false);
+                if st.set_read_timeout(Some(POLL)).is_err() {
+                    continue;
+                }
+                let Ok(w) = st.try_clone() else { continue };
+                let peer = s.add_peer(Writer::Tcp(w), &tx);
+                tracing::info!(link = %s.endpoint, peer, %from, "client connected");
+                let s2 = s.clone();
+                let tx2 = tx.clone();
+                let spawned = thread::Builder::new()
+                    .name(format!("link-{}-client-{peer}", s.index))
+                    .spawn(move || {
+                        let mut r = st;
+                        let reason = s2.pump(peer, &mut r, &tx2);
+                        s2.drop_peer(peer, reason, &tx2);
+                    });
+                if spawned.is_err() {
+                    s.drop_peer(peer, "no thread for it".to_string(), &tx);
+                }
+            }
+            Err(e) if e.kind() == io::ErrorKind::WouldBlock => thread::sleep(Duration::from_millis(20)),
+            Err(e) => {
+                tracing::warn!(link = %s.endpoint, error = %e, "accept failed");
+                thread::sleep(POLL);
+            }
+        }
+    }
+}
+
+fn udp_reader(s: Arc<Shared>, sock: Arc<UdpSocket>, inbound: bool, tx: Sender<LinkEvent>) {
+    let mut framers: HashMap<SocketAddr, (PeerId, Framer)> = HashMap::new();
+    let mut buf = [0u8; 65536];
+    while !s.stop.load(Ordering::Relaxed) {
+        let (n, from) = match sock.recv_from(&mut buf) {
+            Ok(x) => x,
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut | io::ErrorKind::Interrupted
+                ) => continue,
+            // ICMP port-unreachable and the like: the peer is not there yet.
+            Err(_) => {
+                thread::sleep(POLL);
+                continue;
+            }
+        };
+        let (peer, framer) = framers.entry(from).or_insert_with(|| {
+            let peer = if inbound {
+                s.add_peer(Writer::Udp(sock.clone(), from), &tx)
+            } else {
+                0
+            };
+            (peer, Framer::new(s.stats.clone()))
+        });
+        framer.push(&buf[..n]);
+        while let Some(frame) = framer.next_frame() {
+            let _ = tx.send(LinkEvent::Frame {
+                link: s.index,
+                peer: *peer,
+                frame,
+            });
+        }
+    }
+}
