@@ -27,6 +27,7 @@ pub mod load;
 pub mod parse;
 pub mod pattern;
 pub mod print;
+pub mod replay;
 pub mod slugs;
 pub mod solve;
 pub mod strategy;
@@ -85,3 +86,8 @@ pub struct LanguageGuide;
 #[cfg(doctest)]
 #[doc = include_str!("../../docs/diagnostics.md")]
 pub struct DiagnosticsGuide;
+
+/// The pattern catalog (`docs/patterns.md`); its examples run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../../docs/patterns.md")]
+pub struct PatternCatalog;
