@@ -4,8 +4,9 @@
 //! **Guard mode.** Every frame from the autopilot goes on to every ground-station link at
 //! once. From the ground station, frames that are not commands go on at once; commands
 //! ([`Command`]: mode changes, arming and take-off, mission clear / upload / items, parameter
-//! writes) are held until the next tick, become the machines' inputs, and are then forwarded
-//! or dropped by the tick's [`Verdict`]; a dropped command is answered with `COMMAND_ACK`
+//! writes) are held: they become the machines' inputs in the next tick and are forwarded or
+//! dropped by the [`Verdict`] of the tick after (the system's answer to an input is its next
+//! state), so a command waits one to two tick periods; a dropped command is answered with `COMMAND_ACK`
 //! `MAV_RESULT_DENIED` or `MISSION_ACK` `MAV_MISSION_DENIED` and a `STATUSTEXT`, so the
 //! ground station does not wait for it. Frames from the ground station that do not decode
 //! are dropped (a guard cannot judge what it cannot read).
@@ -32,9 +33,10 @@ use std::{fmt, format, vec};
 
 use mavlink::ardupilotmega::*;
 use serde::{Deserialize, Serialize};
-use serde_json::json;
 
-use crate::link::{Endpoint, Frame, Link, LinkCounters, LinkError, LinkEvent, MavHeader, MavMessage, PeerId};
+use crate::link::{
+    Endpoint, Frame, Link, LinkCounters, LinkError, LinkEvent, MavHeader, MavMessage, PeerId,
+};
 use crate::runner::{Bindings, Failsafe, FailsafeReason, Observation, Runner, Verdict};
 use crate::telemetry::{copter_mode, Telemetry, TelemetryEvent};
 use crate::trace::TraceWriter;
@@ -42,7 +44,7 @@ use crate::zones::ZoneMap;
 
 /// A ground-station command the guard holds until the next tick.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(tag = "command", rename_all = "snake_case")]
+#[serde(tag = "command", content = "args", rename_all = "snake_case")]
 pub enum Command {
     /// `MAV_CMD_COMPONENT_ARM_DISARM` with param1 = 1.
     Arm,
@@ -143,7 +145,9 @@ impl fmt::Display for Command {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Command::Arm => write!(f, "ARM"),
-            Command::Disarm { force } => write!(f, "DISARM{}", if *force { " (forced)" } else { "" }),
+            Command::Disarm { force } => {
+                write!(f, "DISARM{}", if *force { " (forced)" } else { "" })
+            }
             Command::Takeoff { alt_m } => write!(f, "TAKEOFF {alt_m} m"),
             Command::SetMode(m) => write!(f, "MODE {}", copter_mode::name(*m)),
             Command::Rtl => write!(f, "NAV_RTL"),
@@ -186,7 +190,11 @@ pub fn classify(msg: &MavMessage) -> Option<Command> {
             MavCmd::MAV_CMD_NAV_LAND => Command::Land,
             MavCmd::MAV_CMD_MISSION_START => Command::MissionStart,
             MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT => Command::MissionSetCurrent {
-                seq: if p1.is_finite() && p1 >= 0.0 { p1 as u16 } else { 0 },
+                seq: if p1.is_finite() && p1 >= 0.0 {
+                    p1 as u16
+                } else {
+                    0
+                },
             },
             _ => return None,
         })
@@ -280,7 +288,9 @@ impl GuardConfig {
             return Err(GuardError::Config("timeouts must be positive".into()));
         }
         if self.gcs_heartbeat_timeout_s.is_some_and(|t| !pos(t)) {
-            return Err(GuardError::Config("gcs_heartbeat_timeout_s must be positive".into()));
+            return Err(GuardError::Config(
+                "gcs_heartbeat_timeout_s must be positive".into(),
+            ));
         }
         Ok(())
     }
@@ -378,6 +388,8 @@ pub struct ModeCommand {
 /// A point of the flown track.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct TrackPoint {
+    /// The tick.
+    pub tick: u64,
     /// Time since the start, seconds.
     pub t: f64,
     /// Latitude, degrees.
@@ -450,6 +462,7 @@ pub struct Guard<B: Bindings> {
     start: Instant,
     tick: u64,
     held: Vec<Held>,
+    judging: Vec<Held>,
     events: Vec<TelemetryEvent>,
     pending: Option<Pending>,
     retry_after: Option<Instant>,
@@ -484,7 +497,8 @@ impl<B: Bindings> Guard<B> {
         config.check()?;
         if config.observer && !gcs.is_empty() {
             return Err(GuardError::Config(
-                "an observer has no ground-station links (it runs beside the ground station)".into(),
+                "an observer has no ground-station links (it runs beside the ground station)"
+                    .into(),
             ));
         }
         let (tx, rx) = mpsc::channel();
@@ -514,6 +528,7 @@ impl<B: Bindings> Guard<B> {
             start: Instant::now(),
             tick: 0,
             held: Vec::new(),
+            judging: Vec::new(),
             events: Vec::new(),
             pending: None,
             retry_after: None,
@@ -557,7 +572,9 @@ impl<B: Bindings> Guard<B> {
             NoteKind::Alarm | NoteKind::Failsafe | NoteKind::Error => {
                 tracing::error!(tick = n.tick, "{}", n.text)
             }
-            NoteKind::Dropped | NoteKind::Countermeasure => tracing::warn!(tick = n.tick, "{}", n.text),
+            NoteKind::Dropped | NoteKind::Countermeasure => {
+                tracing::warn!(tick = n.tick, "{}", n.text)
+            }
             _ => tracing::info!(tick = n.tick, "{}", n.text),
         }
         if let Some(tx) = &self.notes {
@@ -575,7 +592,11 @@ impl<B: Bindings> Guard<B> {
             NoteKind::Link,
             format!(
                 "{} on {}{}",
-                if self.config.observer { "observer" } else { "guard" },
+                if self.config.observer {
+                    "observer"
+                } else {
+                    "guard"
+                },
                 self.autopilot.endpoint(),
                 self.gcs
                     .iter()
@@ -603,8 +624,15 @@ impl<B: Bindings> Guard<B> {
         self.report.ticks = self.tick;
         self.report.failsafe = self.runner.failsafe().cloned();
         self.report.telemetry = self.telemetry.clone();
-        let mut links = vec![(self.autopilot.endpoint().to_string(), self.autopilot.stats())];
-        links.extend(self.gcs.iter().map(|l| (l.endpoint().to_string(), l.stats())));
+        let mut links = vec![(
+            self.autopilot.endpoint().to_string(),
+            self.autopilot.stats(),
+        )];
+        links.extend(
+            self.gcs
+                .iter()
+                .map(|l| (l.endpoint().to_string(), l.stats())),
+        );
         self.report.links = links;
         if let Some(t) = &mut self.trace {
             t.flush();
@@ -620,9 +648,14 @@ impl<B: Bindings> Guard<B> {
             }
             LinkEvent::Down { link, peer, reason } => {
                 let name = self.link_name(link);
-                self.note(NoteKind::Link, format!("{name}: peer {peer} gone ({reason})"));
+                self.note(
+                    NoteKind::Link,
+                    format!("{name}: peer {peer} gone ({reason})"),
+                );
             }
-            LinkEvent::Frame { link, peer, frame } if link == AUTOPILOT => self.from_autopilot(frame, peer),
+            LinkEvent::Frame { link, peer, frame } if link == AUTOPILOT => {
+                self.from_autopilot(frame, peer)
+            }
             LinkEvent::Frame { link, peer, frame } => self.from_gcs(link, peer, frame),
         }
     }
@@ -699,7 +732,11 @@ impl<B: Bindings> Guard<B> {
         }
         self.note(
             NoteKind::Ack,
-            format!("COMMAND_ACK DO_SET_MODE {}: {:?}", copter_mode::name(mode), a.result),
+            format!(
+                "COMMAND_ACK DO_SET_MODE {}: {:?}",
+                copter_mode::name(mode),
+                a.result
+            ),
         );
         true
     }
@@ -710,7 +747,10 @@ impl<B: Bindings> Guard<B> {
         }
         let Some(msg) = &frame.message else {
             self.report.undecodable_dropped += 1;
-            tracing::warn!(msg_id = frame.msg_id, "dropped a ground-station frame that does not decode");
+            tracing::warn!(
+                msg_id = frame.msg_id,
+                "dropped a ground-station frame that does not decode"
+            );
             return;
         };
         if let MavMessage::HEARTBEAT(_) = msg {
@@ -747,16 +787,23 @@ impl<B: Bindings> Guard<B> {
         let vehicle = vehicle_json(&obs);
         let t = self.runner.tick(&obs);
         if let Some(f) = &t.tripped {
-            self.note(NoteKind::Failsafe, format!("FAILSAFE: {} -> {:?}", f.reason, f.action));
+            self.note(
+                NoteKind::Failsafe,
+                format!("FAILSAFE: {} -> {:?}", f.reason, f.action),
+            );
         }
         for a in &t.actions.alarms {
             self.report.alarms.push((self.tick, a.clone()));
             self.note(NoteKind::Alarm, format!("ALARM {a}"));
-            self.status_to_gcs(MavSeverity::MAV_SEVERITY_CRITICAL, &format!("guard: ALARM {a}"));
+            self.status_to_gcs(
+                MavSeverity::MAV_SEVERITY_CRITICAL,
+                &format!("guard: ALARM {a}"),
+            );
         }
         self.locked = t.actions.lock;
-        // Verdicts: forward or drop the held commands, in the order they came.
-        for (h, v) in held.iter().zip(&t.verdicts) {
+        // Verdicts on the commands read in the last tick, in the order they came.
+        let judged = std::mem::replace(&mut self.judging, held);
+        for (h, v) in judged.iter().zip(&t.verdicts) {
             match v {
                 Verdict::Forward => {
                     self.autopilot.send_raw(&h.frame.raw);
@@ -770,18 +817,22 @@ impl<B: Bindings> Guard<B> {
                         command: h.command.clone(),
                         reason: reason.clone(),
                     });
-                    self.note(NoteKind::Dropped, format!("DROPPED {}: {reason}", h.command));
+                    self.note(
+                        NoteKind::Dropped,
+                        format!("DROPPED {}: {reason}", h.command),
+                    );
                 }
             }
         }
         // A held command whose tick produced no verdict (only if the bindings broke the
         // contract) is dropped: fail closed.
-        for h in held.iter().skip(t.verdicts.len()) {
+        for h in judged.iter().skip(t.verdicts.len()) {
             self.deny(h, "no verdict");
         }
         self.carry_out(t.actions.mode.as_ref(), now);
         if let Some(p) = self.telemetry.position {
             self.report.track.push(TrackPoint {
+                tick: self.tick,
                 t: (now - self.start).as_secs_f64(),
                 lat: p.lat,
                 lon: p.lon,
@@ -791,18 +842,17 @@ impl<B: Bindings> Guard<B> {
             });
         }
         if let Some(tr) = &mut self.trace {
-            let line = json!({
-                "tick": self.tick,
-                "t_ms": (now - self.start).as_millis() as u64,
-                "vehicle": vehicle,
-                "commands": commands,
-                "events": events,
-                "machines": t.machines,
-                "actions": t.actions,
-                "verdicts": t.verdicts,
-                "failsafe": self.runner.failsafe(),
+            tr.write(&TickLine {
+                tick: self.tick,
+                t_ms: (now - self.start).as_millis() as u64,
+                vehicle,
+                commands: &commands,
+                events: &events,
+                machines: &t.machines,
+                actions: &t.actions,
+                verdicts: &t.verdicts,
+                failsafe: self.runner.failsafe(),
             });
-            tr.write(&line);
         }
         self.tick += 1;
     }
@@ -828,16 +878,21 @@ impl<B: Bindings> Guard<B> {
         }
         // Ask for the streams until positions come, and again every 10 s (a rebooted
         // autopilot forgets them).
-        let every = if self.telemetry.position.is_none() { 2.0 } else { 10.0 };
+        let every = if self.telemetry.position.is_none() {
+            2.0
+        } else {
+            10.0
+        };
         if self.telemetry.heartbeats > 0 && due(self.last_stream_request, every) {
             self.last_stream_request = Some(now);
-            self.autopilot.send(&MavMessage::REQUEST_DATA_STREAM(REQUEST_DATA_STREAM_DATA {
-                req_message_rate: self.config.stream_rate_hz,
-                target_system: self.config.vehicle_system_id,
-                target_component: 1,
-                req_stream_id: 0,
-                start_stop: 1,
-            }));
+            self.autopilot
+                .send(&MavMessage::REQUEST_DATA_STREAM(REQUEST_DATA_STREAM_DATA {
+                    req_message_rate: self.config.stream_rate_hz,
+                    target_system: self.config.vehicle_system_id,
+                    target_component: 1,
+                    req_stream_id: 0,
+                    start_stop: 1,
+                }));
         }
     }
 
@@ -854,7 +909,10 @@ impl<B: Bindings> Guard<B> {
                     silent_ms: silent.as_millis() as u64,
                 };
                 if let Some(f) = self.runner.trip(reason, self.tick) {
-                    self.note(NoteKind::Failsafe, format!("FAILSAFE: {} -> {:?}", f.reason, f.action));
+                    self.note(
+                        NoteKind::Failsafe,
+                        format!("FAILSAFE: {} -> {:?}", f.reason, f.action),
+                    );
                 }
                 return;
             }
@@ -867,7 +925,10 @@ impl<B: Bindings> Guard<B> {
                     silent_ms: silent.as_millis() as u64,
                 };
                 if let Some(f) = self.runner.trip(reason, self.tick) {
-                    self.note(NoteKind::Failsafe, format!("FAILSAFE: {} -> {:?}", f.reason, f.action));
+                    self.note(
+                        NoteKind::Failsafe,
+                        format!("FAILSAFE: {} -> {:?}", f.reason, f.action),
+                    );
                 }
             }
         }
@@ -886,7 +947,14 @@ impl<B: Bindings> Guard<B> {
         // Disarmed (landed) or never heard from: nothing to command. A lost link still gets
         // the command: the link may be lost in one direction only.
         let heard = self.telemetry.heartbeats > 0;
-        if satisfied || !heard || (!self.telemetry.armed && self.runner.failsafe().is_none_or(|f| !matches!(f.reason, FailsafeReason::LinkLost { .. }))) {
+        if satisfied
+            || !heard
+            || (!self.telemetry.armed
+                && self
+                    .runner
+                    .failsafe()
+                    .is_none_or(|f| !matches!(f.reason, FailsafeReason::LinkLost { .. })))
+        {
             self.pending = None;
             return;
         }
@@ -944,7 +1012,11 @@ impl<B: Bindings> Guard<B> {
             command: MavCmd::MAV_CMD_DO_SET_MODE,
             target_system: self.config.vehicle_system_id,
             target_component: 1,
-            confirmation: self.report.mode_commands.get(record).map_or(0, |m| m.attempts.min(255) as u8),
+            confirmation: self
+                .report
+                .mode_commands
+                .get(record)
+                .map_or(0, |m| m.attempts.min(255) as u8),
             ..Default::default()
         });
         let reached = self.autopilot.send(&cmd);
@@ -1004,12 +1076,14 @@ impl<B: Bindings> Guard<B> {
             | Some(MavMessage::MISSION_CLEAR_ALL(_))
             | Some(MavMessage::MISSION_WRITE_PARTIAL_LIST(_))
             | Some(MavMessage::MISSION_ITEM_INT(_))
-            | Some(MavMessage::MISSION_ITEM(_)) => Some(MavMessage::MISSION_ACK(MISSION_ACK_DATA {
-                target_system: ts,
-                target_component: tc,
-                mavtype: MavMissionResult::MAV_MISSION_DENIED,
-                ..Default::default()
-            })),
+            | Some(MavMessage::MISSION_ITEM(_)) => {
+                Some(MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+                    target_system: ts,
+                    target_component: tc,
+                    mavtype: MavMissionResult::MAV_MISSION_DENIED,
+                    ..Default::default()
+                }))
+            }
             _ => None,
         };
         if let Some(r) = reply {
@@ -1041,19 +1115,47 @@ fn command_denied(command: MavCmd, ts: u8, tc: u8) -> MavMessage {
     })
 }
 
-fn vehicle_json(obs: &Observation<'_>) -> serde_json::Value {
+/// One line of the trace file.
+#[derive(Serialize)]
+struct TickLine<'a> {
+    tick: u64,
+    t_ms: u64,
+    vehicle: VehicleLine,
+    commands: &'a [Command],
+    events: &'a [TelemetryEvent],
+    machines: &'a serde_json::Value,
+    actions: &'a crate::runner::Actions,
+    verdicts: &'a [Verdict],
+    failsafe: Option<&'a Failsafe>,
+}
+
+/// The vehicle's state in a trace line.
+#[derive(Serialize)]
+struct VehicleLine {
+    armed: bool,
+    mode: String,
+    lat: Option<f64>,
+    lon: Option<f64>,
+    rel_alt_m: Option<f64>,
+    zone: Option<String>,
+    nofly: bool,
+    mission: Option<crate::telemetry::Mission>,
+    battery_pct: Option<u8>,
+}
+
+fn vehicle_json(obs: &Observation<'_>) -> VehicleLine {
     let t = obs.telemetry;
-    json!({
-        "armed": t.armed,
-        "mode": t.mode_name(),
-        "lat": t.position.map(|p| p.lat),
-        "lon": t.position.map(|p| p.lon),
-        "rel_alt_m": t.position.map(|p| (p.rel_alt_m * 10.0).round() / 10.0),
-        "zone": obs.zone(),
-        "nofly": obs.in_nofly(),
-        "mission": t.mission,
-        "battery_pct": t.battery.and_then(|b| b.remaining_pct),
-    })
+    VehicleLine {
+        armed: t.armed,
+        mode: t.mode_name(),
+        lat: t.position.map(|p| p.lat),
+        lon: t.position.map(|p| p.lon),
+        rel_alt_m: t.position.map(|p| (p.rel_alt_m * 10.0).round() / 10.0),
+        zone: obs.zone().map(str::to_string),
+        nofly: obs.in_nofly(),
+        mission: t.mission,
+        battery_pct: t.battery.and_then(|b| b.remaining_pct),
+    }
 }
 
 #[cfg(test)]
@@ -1071,9 +1173,17 @@ mod tests {
                 ..Default::default()
             })
         };
-        assert_eq!(classify(&long(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0, 0.0)), Some(Command::Arm));
         assert_eq!(
-            classify(&long(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 0.0, 21196.0, 0.0)),
+            classify(&long(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0, 0.0)),
+            Some(Command::Arm)
+        );
+        assert_eq!(
+            classify(&long(
+                MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+                0.0,
+                21196.0,
+                0.0
+            )),
             Some(Command::Disarm { force: true })
         );
         assert_eq!(
@@ -1084,7 +1194,10 @@ mod tests {
             classify(&long(MavCmd::MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, 20.0)),
             Some(Command::Takeoff { alt_m: 20.0 })
         );
-        assert_eq!(classify(&long(MavCmd::MAV_CMD_REQUEST_MESSAGE, 33.0, 0.0, 0.0)), None);
+        assert_eq!(
+            classify(&long(MavCmd::MAV_CMD_REQUEST_MESSAGE, 33.0, 0.0, 0.0)),
+            None
+        );
         assert_eq!(
             classify(&MavMessage::MISSION_CLEAR_ALL(Default::default())),
             Some(Command::MissionClear)
@@ -1103,7 +1216,14 @@ mod tests {
         );
         assert_eq!(classify(&MavMessage::HEARTBEAT(Default::default())), None);
         assert_eq!(Command::MissionStart.target_mode(), Some(copter_mode::AUTO));
-        assert_eq!(Command::ParamSet { name: "X".into(), value: 0.0 }.class(), CommandClass::Param);
+        assert_eq!(
+            Command::ParamSet {
+                name: "X".into(),
+                value: 0.0
+            }
+            .class(),
+            CommandClass::Param
+        );
     }
 
     #[test]

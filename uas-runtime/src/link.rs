@@ -17,17 +17,19 @@
 
 use std::collections::HashMap;
 use std::fmt;
+use std::format;
 use std::io::{self, Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream, ToSocketAddrs, UdpSocket};
+use std::prelude::rust_2021::*;
 use std::str::FromStr;
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, AtomicU8, Ordering};
 use std::sync::mpsc::Sender;
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread;
 use std::time::Duration;
-use std::prelude::rust_2021::*;
-use std::format;
 
+/// The `mavlink` crate (ardupilotmega dialect), for message and enum types.
+pub use mavlink;
 pub use mavlink::ardupilotmega::MavMessage;
 pub use mavlink::{MavHeader, MavlinkVersion, Message};
 
@@ -82,7 +84,9 @@ impl FromStr for Endpoint {
                 let (path, baud) = rest
                     .rsplit_once(':')
                     .ok_or_else(|| bad("expected serial:PATH:BAUD"))?;
-                let baud = baud.parse().map_err(|_| bad("the baud rate is not a number"))?;
+                let baud = baud
+                    .parse()
+                    .map_err(|_| bad("the baud rate is not a number"))?;
                 if path.is_empty() {
                     return Err(bad("the serial port path is empty"));
                 }
@@ -91,9 +95,7 @@ impl FromStr for Endpoint {
                     baud,
                 })
             }
-            _ => Err(bad(
-                "unknown kind (tcpout, tcpin, udpin, udpout or serial)",
-            )),
+            _ => Err(bad("unknown kind (tcpout, tcpin, udpin, udpout or serial)")),
         }
     }
 }
@@ -469,7 +471,9 @@ impl Shared {
                 Err(e)
                     if matches!(
                         e.kind(),
-                        io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut | io::ErrorKind::Interrupted
+                        io::ErrorKind::WouldBlock
+                            | io::ErrorKind::TimedOut
+                            | io::ErrorKind::Interrupted
                     ) => {}
                 Err(e) => return e.to_string(),
             }
@@ -534,7 +538,9 @@ impl Link {
             }
             Endpoint::TcpIn(addr) => {
                 let listener = TcpListener::bind(resolve(addr)?).map_err(io_err("bind"))?;
-                listener.set_nonblocking(true).map_err(io_err("configure"))?;
+                listener
+                    .set_nonblocking(true)
+                    .map_err(io_err("configure"))?;
                 let local = listener.local_addr().ok();
                 let s = shared.clone();
                 thread::Builder::new()
@@ -554,7 +560,8 @@ impl Link {
                     SocketAddr::from(([0u16; 8], 0))
                 };
                 let sock = UdpSocket::bind(bind).map_err(io_err("bind"))?;
-                sock.set_read_timeout(Some(POLL)).map_err(io_err("configure"))?;
+                sock.set_read_timeout(Some(POLL))
+                    .map_err(io_err("configure"))?;
                 let sock = Arc::new(sock);
                 let local = sock.local_addr().ok();
                 if !inbound {
@@ -748,7 +755,9 @@ fn tcp_server(s: Arc<Shared>, listener: TcpListener, tx: Sender<LinkEvent>) {
                     s.drop_peer(peer, "no thread for it".to_string(), &tx);
                 }
             }
-            Err(e) if e.kind() == io::ErrorKind::WouldBlock => thread::sleep(Duration::from_millis(20)),
+            Err(e) if e.kind() == io::ErrorKind::WouldBlock => {
+                thread::sleep(Duration::from_millis(20))
+            }
             Err(e) => {
                 tracing::warn!(link = %s.endpoint, error = %e, "accept failed");
                 thread::sleep(POLL);
@@ -766,8 +775,13 @@ fn udp_reader(s: Arc<Shared>, sock: Arc<UdpSocket>, inbound: bool, tx: Sender<Li
             Err(e)
                 if matches!(
                     e.kind(),
-                    io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut | io::ErrorKind::Interrupted
-                ) => continue,
+                    io::ErrorKind::WouldBlock
+                        | io::ErrorKind::TimedOut
+                        | io::ErrorKind::Interrupted
+                ) =>
+            {
+                continue
+            }
             // ICMP port-unreachable and the like: the peer is not there yet.
             Err(_) => {
                 thread::sleep(POLL);

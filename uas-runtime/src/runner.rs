@@ -129,8 +129,9 @@ pub trait Bindings {
         actuator: &<Self::Actuator as Controller>::Outputs,
     ) -> Actions;
 
-    /// Whether a held command goes through, given the actuator's outputs of this tick (only
-    /// asked for commands the lock lets through).
+    /// Whether a held command goes through, given the actuator's outputs of the tick *after*
+    /// the one that read it (a GR(1) system answers an input in its next state: `takeoff ->
+    /// next(armed)`), only asked for commands the lock lets through.
     fn verdict(
         &mut self,
         command: &Command,
@@ -140,8 +141,14 @@ pub trait Bindings {
     /// The machines' inputs and outputs of a tick as JSON, for the trace file.
     fn record(
         &self,
-        monitor: (&<Self::Monitor as Controller>::Inputs, &<Self::Monitor as Controller>::Outputs),
-        actuator: (&<Self::Actuator as Controller>::Inputs, &<Self::Actuator as Controller>::Outputs),
+        monitor: (
+            &<Self::Monitor as Controller>::Inputs,
+            &<Self::Monitor as Controller>::Outputs,
+        ),
+        actuator: (
+            &<Self::Actuator as Controller>::Inputs,
+            &<Self::Actuator as Controller>::Outputs,
+        ),
     ) -> Value;
 }
 
@@ -252,7 +259,8 @@ pub struct Tick {
     pub machines: Value,
     /// What the outputs ask for (after a failsafe: its safe mode and the lock).
     pub actions: Actions,
-    /// One verdict per command of the observation, in order.
+    /// One verdict per command of the *previous* tick's observation, in order: a command
+    /// read in tick `t` is judged by the outputs of tick `t + 1`.
     pub verdicts: Vec<Verdict>,
     /// The failsafe that tripped in this tick, if one did.
     pub tripped: Option<Failsafe>,
@@ -266,6 +274,7 @@ pub struct Runner<B: Bindings> {
     safe_action: SafeAction,
     failsafe: Option<Failsafe>,
     ticks: u64,
+    judging: Vec<Command>,
 }
 
 impl<B: Bindings> fmt::Debug for Runner<B> {
@@ -291,7 +300,12 @@ fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {
 
 impl<B: Bindings> Runner<B> {
     /// A runner of two fresh machines; failsafes take `safe_action`.
-    pub fn new(monitor: B::Monitor, actuator: B::Actuator, bindings: B, safe_action: SafeAction) -> Self {
+    pub fn new(
+        monitor: B::Monitor,
+        actuator: B::Actuator,
+        bindings: B,
+        safe_action: SafeAction,
+    ) -> Self {
         Runner {
             monitor,
             actuator,
@@ -299,6 +313,7 @@ impl<B: Bindings> Runner<B> {
             safe_action,
             failsafe: None,
             ticks: 0,
+            judging: Vec::new(),
         }
     }
 
@@ -339,7 +354,7 @@ impl<B: Bindings> Runner<B> {
         Some(f)
     }
 
-    fn locked_tick(&self, obs: &Observation<'_>, tripped: Option<Failsafe>) -> Tick {
+    fn locked_tick(&mut self, obs: &Observation<'_>, tripped: Option<Failsafe>) -> Tick {
         let actions = Actions {
             mode: Some(ModeRequest {
                 mode: self.safe_action.mode(),
@@ -351,17 +366,23 @@ impl<B: Bindings> Runner<B> {
             alarms: Vec::new(),
             lock: true,
         };
-        let verdicts = obs
-            .commands
+        let verdicts = self
+            .judging
             .iter()
             .map(|c| lock_verdict(c).unwrap_or(Verdict::Forward))
             .collect();
+        self.judging = obs.commands.to_vec();
         Tick {
             machines: Value::Null,
             actions,
             verdicts,
             tripped,
         }
+    }
+
+    /// The commands read in the last tick, judged in the next one.
+    pub fn judging(&self) -> &[Command] {
+        &self.judging
     }
 
     /// One tick: step the monitor, then the actuator, and read the actions and verdicts. After
@@ -378,8 +399,8 @@ impl<B: Bindings> Runner<B> {
             let ao = self.actuator.step(&ai)?;
             let machines = self.bindings.record((&mi, &mo), (&ai, &ao));
             let actions = self.bindings.actions(obs, &mo, &ao);
-            let verdicts = obs
-                .commands
+            let verdicts = self
+                .judging
                 .iter()
                 .map(|c| match lock_verdict(c) {
                     Some(v) if actions.lock => v,
@@ -395,6 +416,7 @@ impl<B: Bindings> Runner<B> {
         }));
         let reason = match result {
             Ok(Ok(t)) => {
+                self.judging = obs.commands.to_vec();
                 for a in &t.actions.alarms {
                     tracing::warn!(alarm = %a, tick = obs.tick, "ALARM");
                 }
@@ -402,7 +424,10 @@ impl<B: Bindings> Runner<B> {
             }
             Ok(Err(r)) => r,
             Err(p) => FailsafeReason::RuntimeError {
-                message: format!("panic in a controller or its bindings: {}", panic_message(p)),
+                message: format!(
+                    "panic in a controller or its bindings: {}",
+                    panic_message(p)
+                ),
             },
         };
         let tripped = self.trip(reason, obs.tick);
@@ -415,7 +440,9 @@ impl<B: Bindings> Runner<B> {
 pub fn lock_verdict(c: &Command) -> Option<Verdict> {
     let why = match c.class() {
         CommandClass::Mode => match c {
-            Command::SetMode(m) if *m == copter_mode::RTL || *m == copter_mode::LAND => return None,
+            Command::SetMode(m) if *m == copter_mode::RTL || *m == copter_mode::LAND => {
+                return None
+            }
             Command::Rtl | Command::Land => return None,
             _ => "mode changes other than RTL and LAND are locked",
         },

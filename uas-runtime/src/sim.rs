@@ -215,7 +215,9 @@ pub struct SimHandle {
 
 impl std::fmt::Debug for SimHandle {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("SimHandle").field("addrs", &self.addrs).finish()
+        f.debug_struct("SimHandle")
+            .field("addrs", &self.addrs)
+            .finish()
     }
 }
 
@@ -243,7 +245,12 @@ impl SimHandle {
                     "the simulated vehicle listens on loopback addresses only, not `{addr}`"
                 )));
             }
-            links.push(Link::open(&Endpoint::TcpIn(addr.clone()), i, header, tx.clone())?);
+            links.push(Link::open(
+                &Endpoint::TcpIn(addr.clone()),
+                i,
+                header,
+                tx.clone(),
+            )?);
         }
         let addrs = links.iter().filter_map(|l| l.local_addr()).collect();
         let home = LocalFrame { ..cfg.home };
@@ -404,7 +411,9 @@ fn run(
                 break;
             }
             match rx.recv_timeout(left) {
-                Ok(LinkEvent::Frame { link, peer, frame }) => lock(&state).on_frame(link, peer, &frame),
+                Ok(LinkEvent::Frame { link, peer, frame }) => {
+                    lock(&state).on_frame(link, peer, &frame)
+                }
                 Ok(LinkEvent::Down { link, peer, .. }) => {
                     let mut v = lock(&state);
                     v.streams.remove(&(link, peer));
@@ -452,18 +461,30 @@ impl Vehicle {
         );
         let known = matches!(
             m,
-            mode::STABILIZE | mode::ALT_HOLD | mode::AUTO | mode::GUIDED | mode::LOITER | mode::RTL
-                | mode::LAND | mode::BRAKE
+            mode::STABILIZE
+                | mode::ALT_HOLD
+                | mode::AUTO
+                | mode::GUIDED
+                | mode::LOITER
+                | mode::RTL
+                | mode::LAND
+                | mode::BRAKE
         );
         if !known {
             return MavResult::MAV_RESULT_UNSUPPORTED;
         }
         if position_mode && !self.gps_fix() {
-            self.say(MavSeverity::MAV_SEVERITY_WARNING, "Mode change failed: requires position");
+            self.say(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                "Mode change failed: requires position",
+            );
             return MavResult::MAV_RESULT_FAILED;
         }
         if m == mode::AUTO && self.mission.len() < 2 {
-            self.say(MavSeverity::MAV_SEVERITY_WARNING, "Mode change to AUTO failed: no mission");
+            self.say(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                "Mode change to AUTO failed: no mission",
+            );
             return MavResult::MAV_RESULT_FAILED;
         }
         if m != self.mode {
@@ -534,7 +555,18 @@ impl Vehicle {
                 ..Default::default()
             }),
             MavMessage::BATTERY_STATUS(BATTERY_STATUS_DATA {
-                voltages: [mv, u16::MAX, u16::MAX, u16::MAX, u16::MAX, u16::MAX, u16::MAX, u16::MAX, u16::MAX, u16::MAX],
+                voltages: [
+                    mv,
+                    u16::MAX,
+                    u16::MAX,
+                    u16::MAX,
+                    u16::MAX,
+                    u16::MAX,
+                    u16::MAX,
+                    u16::MAX,
+                    u16::MAX,
+                    u16::MAX,
+                ],
                 current_battery: ca,
                 battery_remaining: pct as i8,
                 battery_function: MavBatteryFunction::MAV_BATTERY_FUNCTION_ALL,
@@ -577,9 +609,17 @@ impl Vehicle {
         let (de, dn, du) = (e - self.p.e, n - self.p.n, u - self.p.u);
         let dh = de.hypot(dn);
         let hs = self.cfg.cruise_speed.min(dh / dt.max(1e-6));
-        let vr = if du > 0.0 { self.cfg.climb_rate } else { self.cfg.land_rate.max(self.cfg.climb_rate) };
+        let vr = if du > 0.0 {
+            self.cfg.climb_rate
+        } else {
+            self.cfg.land_rate.max(self.cfg.climb_rate)
+        };
         let vs = vr.min(du.abs() / dt.max(1e-6));
-        let (ve, vn) = if dh > 1e-9 { (de / dh * hs, dn / dh * hs) } else { (0.0, 0.0) };
+        let (ve, vn) = if dh > 1e-9 {
+            (de / dh * hs, dn / dh * hs)
+        } else {
+            (0.0, 0.0)
+        };
         let vu = vs * du.signum();
         self.p.ve = ve;
         self.p.vn = vn;
@@ -659,9 +699,16 @@ impl Vehicle {
             }
             _ => self.hold(),
         }
-        if self.landed && self.armed && self.takeoff_alt.is_none() && self.t - self.landed_since > self.cfg.auto_disarm_s {
+        if self.landed
+            && self.armed
+            && self.takeoff_alt.is_none()
+            && self.t - self.landed_since > self.cfg.auto_disarm_s
+        {
             self.armed = false;
-            self.say(MavSeverity::MAV_SEVERITY_INFO, "Disarming motors (auto disarm)");
+            self.say(
+                MavSeverity::MAV_SEVERITY_INFO,
+                "Disarming motors (auto disarm)",
+            );
         }
     }
 
@@ -837,7 +884,15 @@ impl Vehicle {
         self.ack(to, h, cmd, r);
     }
 
-    fn item_from(&self, seq: u16, cmd: MavCmd, params: [f32; 4], lat: f64, lon: f64, alt: f32) -> (u16, SimItem) {
+    fn item_from(
+        &self,
+        seq: u16,
+        cmd: MavCmd,
+        params: [f32; 4],
+        lat: f64,
+        lon: f64,
+        alt: f32,
+    ) -> (u16, SimItem) {
         (
             seq,
             SimItem {
@@ -893,7 +948,10 @@ impl Vehicle {
         self.mission_ack(to, h, MavMissionResult::MAV_MISSION_ACCEPTED);
         if self.armed && self.mode == mode::AUTO {
             self.current = 1;
-            self.say(MavSeverity::MAV_SEVERITY_INFO, "Auto mission changed, restarted command");
+            self.say(
+                MavSeverity::MAV_SEVERITY_INFO,
+                "Auto mission changed, restarted command",
+            );
         }
     }
 
@@ -910,12 +968,21 @@ impl Vehicle {
         match msg {
             MavMessage::COMMAND_LONG(c) => {
                 if c.target_system == self.cfg.system_id || c.target_system == 0 {
-                    self.command(to, h, c.command, [c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7]);
+                    self.command(
+                        to,
+                        h,
+                        c.command,
+                        [
+                            c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7,
+                        ],
+                    );
                 }
             }
             MavMessage::COMMAND_INT(c) => {
                 if c.target_system == self.cfg.system_id || c.target_system == 0 {
-                    let p = [c.param1, c.param2, c.param3, c.param4, c.x as f32, c.y as f32, c.z];
+                    let p = [
+                        c.param1, c.param2, c.param3, c.param4, c.x as f32, c.y as f32, c.z,
+                    ];
                     self.command(to, h, c.command, p);
                 }
             }

@@ -201,7 +201,12 @@ impl Telemetry {
     /// Folds one message from the vehicle into the snapshot; returns the changes it makes.
     /// Messages from other systems, and from components other than the autopilot for
     /// HEARTBEAT, are ignored.
-    pub fn update(&mut self, header: &MavHeader, msg: &MavMessage, now: Instant) -> Vec<TelemetryEvent> {
+    pub fn update(
+        &mut self,
+        header: &MavHeader,
+        msg: &MavMessage,
+        now: Instant,
+    ) -> Vec<TelemetryEvent> {
         let mut ev = Vec::new();
         if header.system_id != self.system_id {
             return ev;
@@ -215,7 +220,9 @@ impl Telemetry {
                 }
                 self.last_heartbeat = Some(now);
                 self.heartbeats += 1;
-                let armed = h.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
+                let armed = h
+                    .base_mode
+                    .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
                 if armed != self.armed && self.heartbeats > 1 {
                     ev.push(if armed {
                         TelemetryEvent::Armed
@@ -295,7 +302,9 @@ impl Telemetry {
             MavMessage::STATUSTEXT(s) => {
                 let text = match s.text.to_str() {
                     Ok(t) => t.trim_end_matches('\0').to_string(),
-                    Err(_) => String::from_utf8_lossy(&s.text[..]).trim_end_matches('\0').to_string(),
+                    Err(_) => String::from_utf8_lossy(&s.text[..])
+                        .trim_end_matches('\0')
+                        .to_string(),
                 };
                 ev.push(TelemetryEvent::Text {
                     severity: s.severity as u8,
@@ -350,7 +359,10 @@ mod tests {
                 to: copter_mode::GUIDED
             }]
         );
-        assert_eq!(t.update(&AP, &hb(true, copter_mode::GUIDED), now), vec![TelemetryEvent::Armed]);
+        assert_eq!(
+            t.update(&AP, &hb(true, copter_mode::GUIDED), now),
+            vec![TelemetryEvent::Armed]
+        );
         assert!(t.armed);
         let ev = t.update(&AP, &hb(true, copter_mode::RTL), now);
         assert_eq!(
@@ -362,10 +374,7 @@ mod tests {
         );
         assert_eq!(t.mode_name(), "RTL");
         // Another system's heartbeat and a gimbal's heartbeat change nothing.
-        let other = MavHeader {
-            system_id: 2,
-            ..AP
-        };
+        let other = MavHeader { system_id: 2, ..AP };
         let gimbal = MavHeader {
             component_id: 154,
             ..AP
@@ -409,7 +418,10 @@ mod tests {
             now,
         );
         let b = t.battery.unwrap();
-        assert_eq!((b.voltage_v, b.current_a, b.remaining_pct), (12.6, None, Some(87)));
+        assert_eq!(
+            (b.voltage_v, b.current_a, b.remaining_pct),
+            (12.6, None, Some(87))
+        );
         t.update(
             &AP,
             &MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {

@@ -87,8 +87,10 @@ mod tests {
         assert_eq!(t.lines(), 2);
         drop(t);
         let text = std::fs::read_to_string(&path).unwrap();
-        let lines: Vec<serde_json::Value> =
-            text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+        let lines: Vec<serde_json::Value> = text
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
         assert_eq!(lines.len(), 2);
         assert_eq!(lines[1]["tick"], 1);
         let _ = std::fs::remove_dir_all(dir);

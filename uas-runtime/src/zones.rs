@@ -226,11 +226,17 @@ mod tests {
     fn reads_zones_and_tests_points() {
         let m = ZoneMap::from_toml(MAP).unwrap();
         assert_eq!(m.zones.len(), 2);
-        assert_eq!(m.zone_at(-34.9995, 149.0005).map(|z| z.name.as_str()), Some("P1"));
+        assert_eq!(
+            m.zone_at(-34.9995, 149.0005).map(|z| z.name.as_str()),
+            Some("P1")
+        );
         assert!(m.zone_at(-34.9985, 149.0005).is_none());
         assert!(m.in_nofly(-35.0015, 149.0025));
         assert!(m.in_nofly(-35.0015, 149.0035));
-        assert!(!m.in_nofly(-35.0005, 149.0035), "the notch of the L is outside");
+        assert!(
+            !m.in_nofly(-35.0005, 149.0035),
+            "the notch of the L is outside"
+        );
         assert!(m.in_nofly(-35.0005, 149.0025));
         assert!(!m.in_nofly(-34.9995, 149.0005));
         let (lat, lon) = m.get("P1").unwrap().center();
@@ -240,9 +246,15 @@ mod tests {
     #[test]
     fn rejects_bad_polygons() {
         let two = "[home]\nlat = 0.0\nlon = 0.0\n[[zones]]\nname = \"A\"\npoints = [[0.0, 0.0], [1.0, 1.0]]\n";
-        assert!(ZoneMap::from_toml(two).unwrap_err().0.contains("at least 3"));
+        assert!(ZoneMap::from_toml(two)
+            .unwrap_err()
+            .0
+            .contains("at least 3"));
         let far = "[home]\nlat = 0.0\nlon = 0.0\n[[zones]]\nname = \"A\"\npoints = [[0.0, 0.0], [1.0, 1.0], [95.0, 0.0]]\n";
-        assert!(ZoneMap::from_toml(far).unwrap_err().0.contains("out of range"));
+        assert!(ZoneMap::from_toml(far)
+            .unwrap_err()
+            .0
+            .contains("out of range"));
         assert!(ZoneMap::from_toml("[home]\nlat = 0.0\n").is_err());
     }
 
