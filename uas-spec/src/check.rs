@@ -219,6 +219,25 @@ fn check_connections(
     out
 }
 
+/// `500ms`, `2s`, `1min`, `1.5s` in milliseconds.
+fn parse_duration_ms(s: &str) -> Option<u64> {
+    let s = s.trim();
+    let (num, scale) = if let Some(n) = s.strip_suffix("ms") {
+        (n, 1.0)
+    } else if let Some(n) = s.strip_suffix("min") {
+        (n, 60_000.0)
+    } else if let Some(n) = s.strip_suffix('s') {
+        (n, 1000.0)
+    } else {
+        return None;
+    };
+    let v: f64 = num.trim().parse().ok()?;
+    if !v.is_finite() || v < 0.0 || v * scale > 1e15 {
+        return None;
+    }
+    Some((v * scale).round() as u64)
+}
+
 fn clause_uses_pattern(c: &ast::Clause) -> bool {
     match &c.body {
         ClauseBody::Use { .. } => true,
@@ -417,6 +436,51 @@ struct Checker<'a> {
     /// Checking an unused define, whose parameters are placeholders (whose values say
     /// nothing about a sample count computed from them).
     placeholders: bool,
+    /// Nesting of [`Checker::expr`] calls, through define bodies too (see [`MAX_EXPANSION_DEPTH`]).
+    depth: usize,
+    /// Expression nodes built so far in this machine (see [`MAX_EXPANSION_NODES`]).
+    nodes: usize,
+}
+
+/// How deeply expressions may nest once defines are expanded and arguments substituted (the
+/// parser limits each written expression to 256 levels, but a chain of defines stacks them).
+/// Deeper trees would overflow the stack of the stages that recurse over them.
+const MAX_EXPANSION_DEPTH: usize = 2048;
+
+/// How many expression nodes one machine may expand to (defines used several times, `for`
+/// loops and define arguments multiply): beyond this the expansion is reported, not built.
+const MAX_EXPANSION_NODES: usize = 1 << 22;
+
+/// What one clause (written or instantiated by a `for`) counts against [`MAX_EXPANSION_NODES`].
+const CLAUSE_NODES: usize = 32;
+
+/// The node count of `e`, or `None` if it is deeper than `max_depth`; the recursion never
+/// goes deeper than `max_depth`.
+fn measure(e: &Expr, max_depth: usize) -> Option<usize> {
+    if max_depth == 0 {
+        return None;
+    }
+    let d = max_depth - 1;
+    Some(
+        1 + match e {
+            Expr::Bool(_) | Expr::Int(_) | Expr::Var { .. } => 0,
+            Expr::Not(a) => measure(a, d)?,
+            Expr::And(es) | Expr::Or(es) => {
+                let mut n = 0;
+                for e in es {
+                    n += measure(e, d)?;
+                }
+                n
+            }
+            Expr::Implies(a, b)
+            | Expr::Iff(a, b)
+            | Expr::Xor(a, b)
+            | Expr::Cmp(_, a, b)
+            | Expr::Add(a, b)
+            | Expr::Sub(a, b) => measure(a, d)? + measure(b, d)?,
+            Expr::Ite(c, a, b) => measure(c, d)? + measure(a, d)? + measure(b, d)?,
+        },
+    )
 }
 
 fn check_machine(
@@ -469,7 +533,21 @@ fn check_machine(
                     ));
                 }
             }
-            ("init" | "node_limit" | "expect" | "export" | "strategy", _) => {
+            ("time_limit", Some(ast::AttrValue::Int(n, sp))) => {
+                if *n <= 0 {
+                    diags.push(Diagnostic::error(*sp, "`time_limit` must be positive"));
+                } else {
+                    attrs.time_limit_ms = Some((*n as u64).saturating_mul(1000));
+                }
+            }
+            ("time_limit", Some(ast::AttrValue::Str(s, sp))) => match parse_duration_ms(s) {
+                Some(ms) if ms > 0 => attrs.time_limit_ms = Some(ms),
+                _ => diags.push(Diagnostic::error(
+                    *sp,
+                    format!("cannot read `{s}` as a time limit; write seconds (`30`) or `\"500ms\"`, `\"2s\"`, `\"1min\"`"),
+                )),
+            },
+            ("init" | "node_limit" | "expect" | "export" | "strategy" | "time_limit", _) => {
                 diags.push(Diagnostic::error(
                     a.key.span,
                     format!("`{}` needs a value of the right kind", a.key.name),
@@ -477,7 +555,7 @@ fn check_machine(
             }
             (other, _) => diags.push(Diagnostic::error(
                 a.key.span,
-                format!("unknown `gr1` attribute `{other}`; expected `init`, `node_limit`, `expect`, `export` or `strategy`"),
+                format!("unknown `gr1` attribute `{other}`; expected `init`, `node_limit`, `time_limit`, `expect`, `export` or `strategy`"),
             )),
         }
     }
@@ -501,6 +579,8 @@ fn check_machine(
         op_cache: HashMap::new(),
         next_op: 0,
         placeholders: false,
+        depth: 0,
+        nodes: 0,
     };
     let mut taken: HashMap<String, Span> = HashMap::new();
     let mut claim = |ck: &mut Checker, id: &Ident, what: &str| -> bool {
@@ -858,6 +938,11 @@ impl<'a> Checker<'a> {
         outer: Option<&str>,
     ) {
         for c in cs {
+            // Each clause instance counts as `CLAUSE_NODES` nodes, so that loops cannot
+            // multiply clauses without bound either.
+            if !self.within_limits(c.span, 0, CLAUSE_NODES) {
+                return;
+            }
             let base = c.label.as_ref().map(|l| l.name.as_str()).or(outer);
             let label = base.map(|l| format!("{l}{suffix}"));
             match &c.body {
@@ -1187,7 +1272,53 @@ impl<'a> Checker<'a> {
     }
 
     /// Checks an expression; `in_next` when inside `next(..)`.
+    /// Checks `e`, within the limits of nesting and size of expansions.
     fn expr(&mut self, e: &ast::Expr, in_next: bool, scope: &Scope) -> Option<(Expr, Ty)> {
+        if !self.within_limits(e.span, 1, 1) {
+            return None;
+        }
+        self.depth += 1;
+        let r = self.expr_inner(e, in_next, scope);
+        self.depth -= 1;
+        r
+    }
+
+    /// Whether `nodes` more expression nodes, `depth` levels below the current one, stay
+    /// within [`MAX_EXPANSION_NODES`] and [`MAX_EXPANSION_DEPTH`]; reports at `span` if not.
+    fn within_limits(&mut self, span: Span, depth: usize, nodes: usize) -> bool {
+        if self.nodes > MAX_EXPANSION_NODES {
+            return false; // Already reported.
+        }
+        self.nodes += nodes;
+        if self.nodes > MAX_EXPANSION_NODES {
+            self.err(
+                span,
+                format!(
+                    "the machine is too large once defines and loops are expanded \
+                     (more than {MAX_EXPANSION_NODES} expression nodes)"
+                ),
+            );
+            return false;
+        }
+        if self.depth + depth > MAX_EXPANSION_DEPTH {
+            let via = if self.expanding.is_empty() {
+                String::new()
+            } else {
+                format!(" (through {})", self.expanding.join(" -> "))
+            };
+            self.err(
+                span,
+                format!(
+                    "expression nested too deeply once defines are expanded \
+                     (more than {MAX_EXPANSION_DEPTH} levels){via}"
+                ),
+            );
+            return false;
+        }
+        true
+    }
+
+    fn expr_inner(&mut self, e: &ast::Expr, in_next: bool, scope: &Scope) -> Option<(Expr, Ty)> {
         match &e.kind {
             ExprKind::Bool(b) => Some((Expr::Bool(*b), Ty::Bool)),
             ExprKind::Int(i) => Some((Expr::Int(*i), Ty::Int)),
@@ -1333,6 +1464,15 @@ impl<'a> Checker<'a> {
         }
         let id = &p[0];
         if let Some(b) = scope.get(&id.name) {
+            // The argument's tree is copied here: count it against the limits.
+            let room = MAX_EXPANSION_DEPTH.saturating_sub(self.depth);
+            let (depth, nodes) = match measure(&b.expr, room) {
+                Some(n) => (0, n),
+                None => (room + 1, 1),
+            };
+            if !self.within_limits(span, depth, nodes) {
+                return None;
+            }
             if in_next {
                 if b.expr.mentions_next() {
                     self.err(span, "`next` cannot be nested");
@@ -1699,7 +1839,14 @@ impl<'a> Checker<'a> {
                 return None;
             }
         }
-        // Build an if-then-else chain; the last arm needs no test.
+        // Build an if-then-else chain; the last arm needs no test. It nests one level per
+        // arm and copies the scrutinee into each test.
+        let copies = cases
+            .len()
+            .saturating_mul(measure(&s, MAX_EXPANSION_DEPTH).unwrap_or(1));
+        if !self.within_limits(span, cases.len(), copies) {
+            return None;
+        }
         let mut it = cases.into_iter().rev();
         let (_, mut acc, _, _) = it.next().unwrap();
         for (v, x, _, _) in it {

@@ -382,6 +382,9 @@ pub struct MachineAttrs {
     pub export: Vec<String>,
     /// `strategy = "explicit" | "symbolic"`.
     pub strategy: Option<String>,
+    /// `time_limit = 30` (seconds) or `"500ms"` / `"2s"` / `"1min"`: the longest the macro may
+    /// spend synthesizing (and explaining) this machine, in milliseconds.
+    pub time_limit_ms: Option<u64>,
 }
 
 /// A checked GR(1) specification of one machine.

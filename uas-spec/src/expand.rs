@@ -431,15 +431,16 @@ fn machine(spec: &Spec, public: bool, diags: &mut Vec<Diagnostic>) -> Option<Mac
             format!("cannot synthesize `{}`: {msg}", spec.name),
         ));
     };
-    let (game, sol) = match crate::solve_spec(spec) {
+    let budget = Budget::start(spec.attrs.time_limit_ms);
+    let (game, sol) = match solve_within(spec, &budget) {
         Ok(x) => x,
         Err(e) => {
-            fail(diags, e.to_string());
+            fail(diags, budget.explain(e));
             return Some(code);
         }
     };
     if !sol.realizable {
-        let (errors, core) = unrealizable(spec);
+        let (errors, core) = unrealizable(spec, &budget);
         if spec.attrs.expect_realizable == Some(false) {
             code.body = Body::Unrealizable(core);
         } else {
@@ -503,10 +504,98 @@ fn strategy_body(spec: &Spec, sym: &Symbolic<'_>, iface: &Interface) -> Result<B
     SymbolicCode::build(spec, sym).map(|s| Body::Symbolic(Box::new(s)))
 }
 
+/// The `time_limit` of a machine: a flag that a watchdog thread sets at the deadline, which
+/// the encoder, the solver and the core search poll.
+struct Budget {
+    flag: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    limit_ms: Option<u64>,
+    /// Dropping it stops the watchdog.
+    _stop: Option<std::sync::mpsc::Sender<()>>,
+}
+
+impl Budget {
+    fn start(limit_ms: Option<u64>) -> Budget {
+        let Some(ms) = limit_ms else {
+            return Budget {
+                flag: None,
+                limit_ms,
+                _stop: None,
+            };
+        };
+        let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let (tx, rx) = std::sync::mpsc::channel::<()>();
+        let f = flag.clone();
+        let spawned = std::thread::Builder::new()
+            .name("uas-spec-time-limit".into())
+            .spawn(move || {
+                if let Err(std::sync::mpsc::RecvTimeoutError::Timeout) =
+                    rx.recv_timeout(std::time::Duration::from_millis(ms))
+                {
+                    f.store(true, std::sync::atomic::Ordering::SeqCst);
+                }
+            });
+        Budget {
+            // Without a thread there is no watchdog; the limit is then not enforced.
+            flag: spawned.is_ok().then_some(flag),
+            limit_ms,
+            _stop: Some(tx),
+        }
+    }
+
+    /// The message for an engine error, naming the time limit when it was the cause.
+    fn explain(&self, e: crate::EngineError) -> String {
+        let cancelled = matches!(
+            e,
+            crate::EngineError::Encode(crate::encode::EncodeError::Cancelled)
+                | crate::EngineError::Solve(crate::solve::SolveError::Cancelled)
+        );
+        match (cancelled, self.limit_ms) {
+            (true, Some(ms)) => format!(
+                "synthesis took longer than the time limit of {} (`#[gr1(time_limit = ..)]`)",
+                if ms % 1000 == 0 {
+                    format!("{} s", ms / 1000)
+                } else {
+                    format!("{ms} ms")
+                }
+            ),
+            _ => e.to_string(),
+        }
+    }
+}
+
+/// [`crate::solve_spec`] under the time budget.
+fn solve_within(
+    spec: &Spec,
+    budget: &Budget,
+) -> Result<(crate::encode::Game, crate::solve::Solution), crate::EngineError> {
+    let mut opts = crate::encode::EncodeOptions {
+        cancel: budget.flag.clone(),
+        ..Default::default()
+    };
+    if let Some(l) = spec.node_limit {
+        opts.node_limit = l;
+    }
+    let game = crate::encode::encode(spec, &opts)?;
+    let sol = crate::solve::Solver::new(
+        &game,
+        crate::solve::SolveOptions {
+            init: spec.init,
+            cancel: budget.flag.as_deref(),
+            ..Default::default()
+        },
+    )
+    .solve()?;
+    Ok((game, sol))
+}
+
 /// The errors for an unrealizable spec (its unrealizable core, one error per clause at its
 /// span, the environment's winning play as a note), and the names of the core's clauses.
-fn unrealizable(spec: &Spec) -> (Vec<Diagnostic>, Vec<String>) {
-    match crate::explain::unrealizable_core(spec, &crate::explain::ExplainOptions::default()) {
+fn unrealizable(spec: &Spec, budget: &Budget) -> (Vec<Diagnostic>, Vec<String>) {
+    let opts = crate::explain::ExplainOptions {
+        cancel: budget.flag.clone(),
+        ..Default::default()
+    };
+    match crate::explain::unrealizable_core(spec, &opts) {
         Ok(Some(core)) => (core.diagnostics(spec), core.core_labels(spec)),
         Ok(None) => (
             vec![Diagnostic::error(

@@ -275,3 +275,23 @@ fn file_form_errors_point_into_the_file() {
     assert_eq!(e.cache, CacheUse::Synthesized);
     pretty(e.tokens);
 }
+
+#[test]
+fn time_limit_stops_synthesis_with_a_clear_error() {
+    // GenBuf 16 takes about a second; a 1 ms budget stops it.
+    let text = uas_spec::families::genbuf_gr1(16);
+    let with_limit = text.replacen("machine ", "#[gr1(time_limit = \"1ms\")]\nmachine ", 1);
+    let out = expand_text(&with_limit);
+    assert!(
+        out.contains("synthesis took longer than the time limit of 1 ms"),
+        "{}",
+        &out[..out.len().min(2000)]
+    );
+    // A generous limit changes nothing.
+    let small = "#[gr1(time_limit = 60)] machine M { env { x: bool } sys { y: bool } \
+                 guarantee { always next(y) <-> next(x); } }";
+    assert!(!expand_text(small).contains("compile_error"));
+    // Bad values are spanned errors.
+    let bad = "#[gr1(time_limit = \"soon\")] machine M { env { x: bool } sys { y: bool } }";
+    assert!(expand_text(bad).contains("cannot read `soon` as a time limit"));
+}
