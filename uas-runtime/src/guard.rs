@@ -16,7 +16,8 @@
 //! mission replaced in flight shows as a new item count in MISSION_CURRENT).
 //!
 //! **Both.** The guard asks the autopilot for its streams, sends its own heartbeat, ticks the
-//! [`Runner`] at a fixed rate, and carries out the requested mode with `COMMAND_LONG`
+//! [`Runner`] at a fixed rate from the autopilot's first heartbeat on (a guard started while
+//! the vehicle flies breaks the machines' initial assumptions: failsafe), and carries out the requested mode with `COMMAND_LONG`
 //! `MAV_CMD_DO_SET_MODE`, waiting for the `COMMAND_ACK` and retrying, for as long as the
 //! vehicle is armed and in another mode. No heartbeat from the autopilot within the timeout
 //! trips the link-loss failsafe (the safe mode is still commanded: a link is often lost in one
@@ -772,6 +773,11 @@ impl<B: Bindings> Guard<B> {
     fn do_tick(&mut self, now: Instant) {
         self.housekeeping(now);
         self.check_links(now);
+        // The machines start with the vehicle's first heartbeat: their initial assumptions are
+        // about the vehicle's state, which is unknown before. Commands wait for it too.
+        if self.telemetry.heartbeats == 0 {
+            return;
+        }
         let held = std::mem::take(&mut self.held);
         let events = std::mem::take(&mut self.events);
         let commands: Vec<Command> = held.iter().map(|h| h.command.clone()).collect();

@@ -4,7 +4,7 @@
 //!
 //! Like ArduCopter (measured on 4.7-dev SITL, see the runtime guide):
 //! * HEARTBEAT once a second with the armed flag and the custom mode; the other streams
-//!   (GLOBAL_POSITION_INT, SYS_STATUS, BATTERY_STATUS, GPS_RAW_INT, MISSION_CURRENT) only
+//!   (GLOBAL_POSITION_INT, SYS_STATUS, BATTERY_STATUS, GPS_RAW_INT, MISSION_CURRENT, at 10 Hz) only
 //!   after REQUEST_DATA_STREAM or MAV_CMD_SET_MESSAGE_INTERVAL, per client;
 //! * several clients at once, on several ports (SITL serves 5760, 5762, 5763);
 //! * arming is refused until the GPS has a 3D fix and in AUTO, RTL and LAND; an armed vehicle
@@ -376,7 +376,7 @@ fn run(
                 v.outbox.push((None, hb));
             }
             if now >= next_stream {
-                next_stream += Duration::from_millis(250);
+                next_stream += Duration::from_millis(100);
                 let msgs = v.stream();
                 let peers: Vec<_> = v.streams.iter().copied().collect();
                 for p in peers {
