@@ -655,9 +655,9 @@ impl<B: Bindings> Guard<B> {
                 );
             }
             LinkEvent::Frame { link, peer, frame } if link == AUTOPILOT => {
-                self.from_autopilot(frame, peer)
+                self.on_autopilot_frame(frame, peer)
             }
-            LinkEvent::Frame { link, peer, frame } => self.from_gcs(link, peer, frame),
+            LinkEvent::Frame { link, peer, frame } => self.on_gcs_frame(link, peer, frame),
         }
     }
 
@@ -672,7 +672,7 @@ impl<B: Bindings> Guard<B> {
         }
     }
 
-    fn from_autopilot(&mut self, frame: Frame, _peer: PeerId) {
+    fn on_autopilot_frame(&mut self, frame: Frame, _peer: PeerId) {
         let now = Instant::now();
         let mut ours = false;
         if let Some(msg) = &frame.message {
@@ -742,7 +742,7 @@ impl<B: Bindings> Guard<B> {
         true
     }
 
-    fn from_gcs(&mut self, link: usize, peer: PeerId, frame: Frame) {
+    fn on_gcs_frame(&mut self, link: usize, peer: PeerId, frame: Frame) {
         if self.config.observer {
             return;
         }

@@ -328,6 +328,8 @@ impl Framer {
     }
 }
 
+// A frame is moved out at once; boxing it would cost an allocation per frame.
+#[allow(clippy::large_enum_variant)]
 enum Cut {
     Need,
     Skip,
@@ -365,6 +367,8 @@ pub type PeerId = u32;
 
 /// What a link hands to its channel.
 #[derive(Debug)]
+// Frames are the common case; boxing them would cost an allocation per frame.
+#[allow(clippy::large_enum_variant)]
 pub enum LinkEvent {
     /// A frame with a valid checksum.
     Frame {

@@ -450,6 +450,10 @@ impl Vehicle {
         ));
     }
 
+    fn for_us(&self, target: u8) -> bool {
+        target == self.cfg.system_id || target == 0
+    }
+
     fn gps_fix(&self) -> bool {
         self.t >= self.cfg.gps_delay_s
     }
@@ -966,31 +970,21 @@ impl Vehicle {
         let t = self.t;
         self.uploads.retain(|_, u| t - u.last < 10.0);
         match msg {
-            MavMessage::COMMAND_LONG(c) => {
-                if c.target_system == self.cfg.system_id || c.target_system == 0 {
-                    self.command(
-                        to,
-                        h,
-                        c.command,
-                        [
-                            c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7,
-                        ],
-                    );
-                }
+            MavMessage::COMMAND_LONG(c) if self.for_us(c.target_system) => {
+                let p = [
+                    c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7,
+                ];
+                self.command(to, h, c.command, p);
             }
-            MavMessage::COMMAND_INT(c) => {
-                if c.target_system == self.cfg.system_id || c.target_system == 0 {
-                    let p = [
-                        c.param1, c.param2, c.param3, c.param4, c.x as f32, c.y as f32, c.z,
-                    ];
-                    self.command(to, h, c.command, p);
-                }
+            MavMessage::COMMAND_INT(c) if self.for_us(c.target_system) => {
+                let p = [
+                    c.param1, c.param2, c.param3, c.param4, c.x as f32, c.y as f32, c.z,
+                ];
+                self.command(to, h, c.command, p);
             }
-            MavMessage::SET_MODE(m) => {
-                if m.target_system == self.cfg.system_id {
-                    let r = self.set_mode(m.custom_mode);
-                    self.ack(to, h, MavCmd::MAV_CMD_DO_SET_MODE, r);
-                }
+            MavMessage::SET_MODE(m) if m.target_system == self.cfg.system_id => {
+                let r = self.set_mode(m.custom_mode);
+                self.ack(to, h, MavCmd::MAV_CMD_DO_SET_MODE, r);
             }
             MavMessage::REQUEST_DATA_STREAM(r) => {
                 if r.start_stop != 0 {
@@ -1091,10 +1085,8 @@ impl Vehicle {
                     self.mission_ack(to, h, MavMissionResult::MAV_MISSION_INVALID_SEQUENCE);
                 }
             }
-            MavMessage::MISSION_SET_CURRENT(m) => {
-                if (m.seq as usize) < self.mission.len() {
-                    self.current = m.seq;
-                }
+            MavMessage::MISSION_SET_CURRENT(m) if (m.seq as usize) < self.mission.len() => {
+                self.current = m.seq;
             }
             MavMessage::PARAM_SET(p) => {
                 self.outbox.push((
