@@ -30,6 +30,7 @@ pub mod print;
 pub mod replay;
 pub mod slugs;
 pub mod solve;
+pub mod spectra;
 pub mod strategy;
 
 /// Anything that can stop the engine on a spec that parsed and checked.

@@ -11,6 +11,8 @@ pub enum Format {
     Gr1,
     /// slugs' `structuredslugs`.
     Slugs,
+    /// Spectra (`.spectra`).
+    Spectra,
 }
 
 impl Format {
@@ -19,6 +21,7 @@ impl Format {
         match path.extension()?.to_str()? {
             "gr1" => Some(Format::Gr1),
             "structuredslugs" | "slugs" => Some(Format::Slugs),
+            "spectra" => Some(Format::Spectra),
             _ => None,
         }
     }
@@ -28,6 +31,7 @@ impl Format {
         match s {
             "gr1" => Some(Format::Gr1),
             "slugs" | "structuredslugs" => Some(Format::Slugs),
+            "spectra" => Some(Format::Spectra),
             _ => None,
         }
     }
@@ -61,5 +65,6 @@ pub fn check_source(text: &str, format: Format, name: &str) -> Result<Checked, D
     match format {
         Format::Gr1 => check::check_str(text),
         Format::Slugs => check::check_file(&crate::slugs::import(text, name)?),
+        Format::Spectra => check::check_file(&crate::spectra::import(text, name)?),
     }
 }

@@ -62,10 +62,10 @@ struct Cli {
 
 #[derive(Args, Clone)]
 struct Common {
-    /// The spec file (`.gr1` or `.structuredslugs`).
+    /// The spec file (`.gr1`, `.structuredslugs` or `.spectra`).
     file: PathBuf,
     /// Input format (default: from the file extension).
-    #[arg(long, value_parser = ["gr1", "slugs"])]
+    #[arg(long, value_parser = ["gr1", "slugs", "spectra"])]
     format: Option<String>,
     /// Only this machine of the file.
     #[arg(long)]

@@ -1,0 +1,797 @@
+//! A front end for Spectra specifications (Maoz and Ringert, SoSyM 2021): `.spectra` text to
+//! [`ast::File`], so that the checker, the solver and every tool behind it take Spectra specs
+//! unchanged. `docs/spectra.md` lists what is read and how each construct maps.
+//!
+//! ```text
+//! file      := ("spec" | "module") IDENT ";"? item*
+//! item      := "type" IDENT "=" type ";"
+//!            | ("env" | "sys" | "aux") type IDENT ("=" expr)? ";"
+//!            | "define" (IDENT ":=" expr ";")+
+//!            | "predicate" IDENT "(" (type IDENT),* ")" (":" expr ";" | "{" expr ";"? "}")
+//!            | ("asm" | "assumption" | "gar" | "guarantee") (IDENT ":")? constraint
+//! type      := "boolean" | "Int" "(" INT ".." INT ")" | "{" IDENT ("," IDENT)* "}" | IDENT
+//! constraint:= ("ini")? expr ";" | ("G" | "alw" | "trans") expr ";" | ("GF" | "alwEv") expr ";"
+//! expr      := imp (("<->" | "iff") imp)*
+//! imp       := or (("->" | "implies") imp)?                 -- right-associative
+//! or        := and (("|" | "or" | "xor") and)*
+//! and       := past (("&" | "and") past)*
+//! past      := cmp (("S" | "SINCE" | "T" | "TRIGGERED") cmp)*
+//! cmp       := sum (("=" | "!=" | "<" | "<=" | ">" | ">=") sum)? | sum "in" "{" expr,* "}"
+//! sum       := unary (("+" | "-") unary)*
+//! unary     := ("!" | "not" | "-" | "PREV" | "Y" | "ONCE" | "O" | "HISTORICALLY" | "H") unary
+//!            | primary
+//! primary   := "true" | "false" | "TRUE" | "FALSE" | INT | IDENT | IDENT "(" expr,* ")"
+//!            | "next" "(" expr ")" | "(" expr ")"
+//! ```
+//!
+//! A constraint without a temporal operator is an initial one (Spectra's rule). `//`, `--`
+//! and `/* */` are comments. Constructs of Spectra that are recognized but not read yet
+//! (`import`, `pattern`, `monitor`, `counter`, arrays, quantifiers, `*`, `/`, `mod`,
+//! `weight`, `regexp`) are spanned errors that say so, never a wrong verdict.
+
+use crate::ast::*;
+use crate::diag::{Diagnostic, Diagnostics, Span};
+
+#[derive(Clone, Debug, PartialEq)]
+enum T {
+    Ident(String),
+    Int(i64),
+    Str(String),
+    Op(&'static str),
+}
+
+#[derive(Clone, Debug)]
+struct Tok {
+    t: T,
+    span: Span,
+}
+
+const OPS: &[&str] = &[
+    "<->", ":=", "->", "!=", "<=", ">=", "..", "(", ")", "{", "}", "[", "]", ",", ";", ":", "=",
+    "<", ">", "!", "&", "|", "+", "-", "*", "/", ".", "'",
+];
+
+fn lex(text: &str) -> Result<Vec<Tok>, Diagnostic> {
+    let mut out = Vec::new();
+    let chars: Vec<char> = text.chars().collect();
+    let (mut i, mut line, mut col) = (0usize, 1u32, 0u32);
+    let adv = |i: &mut usize, line: &mut u32, col: &mut u32, n: usize, chars: &[char]| {
+        for _ in 0..n {
+            if chars.get(*i) == Some(&'\n') {
+                *line += 1;
+                *col = 0;
+            } else {
+                *col += 1;
+            }
+            *i += 1;
+        }
+    };
+    while i < chars.len() {
+        let c = chars[i];
+        if c.is_whitespace() {
+            adv(&mut i, &mut line, &mut col, 1, &chars);
+            continue;
+        }
+        let rest = |k: usize| chars.get(i + k).copied();
+        if (c == '/' && rest(1) == Some('/')) || (c == '-' && rest(1) == Some('-')) {
+            while i < chars.len() && chars[i] != '\n' {
+                adv(&mut i, &mut line, &mut col, 1, &chars);
+            }
+            continue;
+        }
+        if c == '/' && rest(1) == Some('*') {
+            let (l0, c0) = (line, col);
+            adv(&mut i, &mut line, &mut col, 2, &chars);
+            loop {
+                if i >= chars.len() {
+                    return Err(Diagnostic::error(
+                        Span::at(l0, c0, 2),
+                        "unterminated `/*` comment",
+                    ));
+                }
+                if chars[i] == '*' && chars.get(i + 1) == Some(&'/') {
+                    adv(&mut i, &mut line, &mut col, 2, &chars);
+                    break;
+                }
+                adv(&mut i, &mut line, &mut col, 1, &chars);
+            }
+            continue;
+        }
+        let (l0, c0) = (line, col);
+        if c.is_ascii_alphabetic() || c == '_' {
+            let mut s = String::new();
+            while i < chars.len() && (chars[i].is_ascii_alphanumeric() || chars[i] == '_') {
+                s.push(chars[i]);
+                adv(&mut i, &mut line, &mut col, 1, &chars);
+            }
+            let n = s.chars().count() as u32;
+            out.push(Tok {
+                t: T::Ident(s),
+                span: Span::at(l0, c0, n),
+            });
+            continue;
+        }
+        if c.is_ascii_digit() {
+            let mut s = String::new();
+            while i < chars.len() && chars[i].is_ascii_digit() {
+                s.push(chars[i]);
+                adv(&mut i, &mut line, &mut col, 1, &chars);
+            }
+            let span = Span::at(l0, c0, s.len() as u32);
+            let v: i64 = s
+                .parse()
+                .map_err(|_| Diagnostic::error(span, format!("integer `{s}` is too large")))?;
+            out.push(Tok { t: T::Int(v), span });
+            continue;
+        }
+        if c == '"' {
+            let mut s = String::new();
+            adv(&mut i, &mut line, &mut col, 1, &chars);
+            while i < chars.len() && chars[i] != '"' && chars[i] != '\n' {
+                s.push(chars[i]);
+                adv(&mut i, &mut line, &mut col, 1, &chars);
+            }
+            if chars.get(i) != Some(&'"') {
+                return Err(Diagnostic::error(
+                    Span::at(l0, c0, 1),
+                    "unterminated string",
+                ));
+            }
+            adv(&mut i, &mut line, &mut col, 1, &chars);
+            out.push(Tok {
+                t: T::Str(s),
+                span: Span::at(l0, c0, col.saturating_sub(c0)),
+            });
+            continue;
+        }
+        let Some(op) = OPS.iter().find(|op| {
+            op.chars()
+                .enumerate()
+                .all(|(k, oc)| chars.get(i + k) == Some(&oc))
+        }) else {
+            return Err(Diagnostic::error(
+                Span::at(l0, c0, 1),
+                format!("unexpected character `{c}`"),
+            ));
+        };
+        adv(&mut i, &mut line, &mut col, op.len(), &chars);
+        out.push(Tok {
+            t: T::Op(op),
+            span: Span::at(l0, c0, op.len() as u32),
+        });
+    }
+    Ok(out)
+}
+
+type PResult<T> = Result<T, Diagnostic>;
+
+const MAX_DEPTH: usize = 200;
+
+struct P {
+    toks: Vec<Tok>,
+    pos: usize,
+    depth: usize,
+    end: Span,
+}
+
+impl P {
+    fn peek(&self) -> Option<&T> {
+        self.toks.get(self.pos).map(|t| &t.t)
+    }
+    fn peek_at(&self, k: usize) -> Option<&T> {
+        self.toks.get(self.pos + k).map(|t| &t.t)
+    }
+    fn here(&self) -> Span {
+        self.toks.get(self.pos).map_or(self.end, |t| t.span)
+    }
+    fn prev(&self) -> Span {
+        self.pos
+            .checked_sub(1)
+            .and_then(|p| self.toks.get(p))
+            .map_or(self.end, |t| t.span)
+    }
+    fn is_op(&self, op: &str) -> bool {
+        matches!(self.peek(), Some(T::Op(o)) if *o == op)
+    }
+    fn is_kw(&self, kw: &str) -> bool {
+        matches!(self.peek(), Some(T::Ident(s)) if s == kw)
+    }
+    fn eat_op(&mut self, op: &str) -> bool {
+        if self.is_op(op) {
+            self.pos += 1;
+            true
+        } else {
+            false
+        }
+    }
+    fn eat_kw(&mut self, kw: &str) -> bool {
+        if self.is_kw(kw) {
+            self.pos += 1;
+            true
+        } else {
+            false
+        }
+    }
+    fn found(&self) -> String {
+        match self.peek() {
+            None => "the end of the file".into(),
+            Some(T::Ident(s)) => format!("`{s}`"),
+            Some(T::Int(i)) => format!("`{i}`"),
+            Some(T::Str(s)) => format!("string {s:?}"),
+            Some(T::Op(o)) => format!("`{o}`"),
+        }
+    }
+    fn unexpected(&self, what: &str) -> Diagnostic {
+        Diagnostic::error(
+            self.here(),
+            format!("expected {what}, found {}", self.found()),
+        )
+    }
+    fn expect_op(&mut self, op: &str) -> PResult<Span> {
+        if self.is_op(op) {
+            self.pos += 1;
+            Ok(self.prev())
+        } else {
+            Err(self.unexpected(&format!("`{op}`")))
+        }
+    }
+    fn ident(&mut self, what: &str) -> PResult<Ident> {
+        match self.peek() {
+            Some(T::Ident(s)) => {
+                let id = Ident::new(s.clone(), self.here());
+                self.pos += 1;
+                Ok(id)
+            }
+            _ => Err(self.unexpected(what)),
+        }
+    }
+    fn int(&mut self) -> PResult<(i64, Span)> {
+        let neg = self.eat_op("-");
+        match self.peek() {
+            Some(T::Int(v)) => {
+                let v = if neg { -*v } else { *v };
+                self.pos += 1;
+                Ok((v, self.prev()))
+            }
+            _ => Err(self.unexpected("an integer")),
+        }
+    }
+    /// Skips the rest of a broken item: up to a `;` outside braces, or past the `}` that
+    /// closes a block the item opened (and a `;` right after it).
+    fn skip_to_semi(&mut self) {
+        let mut depth = 0usize;
+        while let Some(t) = self.peek() {
+            let t = t.clone();
+            self.pos += 1;
+            match t {
+                T::Op("{") => depth += 1,
+                T::Op("}") if depth > 0 => {
+                    depth -= 1;
+                    if depth == 0 {
+                        self.eat_op(";");
+                        break;
+                    }
+                }
+                T::Op(";") if depth == 0 => break,
+                _ => {}
+            }
+        }
+    }
+    fn unsupported(&self, span: Span, what: &str) -> Diagnostic {
+        Diagnostic::error(
+            span,
+            format!("Spectra {what} recognized but not supported yet"),
+        )
+        .with_note(
+            "docs/spectra.md lists what the Spectra front end reads",
+            None,
+        )
+    }
+
+    // ---- types ------------------------------------------------------------------------
+
+    fn ty(&mut self, var: &str, enums: &mut Vec<EnumDecl>) -> PResult<TypeExpr> {
+        let at = self.here();
+        let t = if self.eat_kw("boolean") || self.eat_kw("bool") {
+            TypeExpr::Bool(at)
+        } else if self.is_kw("Int") {
+            self.pos += 1;
+            self.expect_op("(")?;
+            let (lo, ls) = self.int()?;
+            self.expect_op("..")?;
+            let (hi, hs) = self.int()?;
+            self.expect_op(")")?;
+            TypeExpr::Range(
+                Box::new(Expr::new(ExprKind::Int(lo), ls)),
+                Box::new(Expr::new(ExprKind::Int(hi), hs)),
+                at.join(self.prev()),
+            )
+        } else if self.is_op("{") {
+            let variants = self.variants()?;
+            let name = format!("{}Type", capitalize(var));
+            enums.push(EnumDecl {
+                name: Ident::new(name.clone(), at),
+                variants,
+                span: at.join(self.prev()),
+            });
+            TypeExpr::Named(Ident::new(name, at))
+        } else {
+            TypeExpr::Named(self.ident("a type (`boolean`, `Int(a..b)`, `{A, B}` or a type name)")?)
+        };
+        if self.is_op("[") {
+            return Err(self.unsupported(self.here(), "arrays are"));
+        }
+        Ok(t)
+    }
+
+    fn variants(&mut self) -> PResult<Vec<Ident>> {
+        self.expect_op("{")?;
+        let mut vs = Vec::new();
+        loop {
+            vs.push(self.ident("a value name")?);
+            if self.eat_op("}") {
+                break;
+            }
+            self.expect_op(",")?;
+        }
+        Ok(vs)
+    }
+
+    // ---- expressions --------------------------------------------------------------------
+
+    fn nested<R>(&mut self, f: impl FnOnce(&mut Self) -> PResult<R>) -> PResult<R> {
+        if self.depth >= MAX_DEPTH {
+            return Err(Diagnostic::error(
+                self.here(),
+                format!("expression nested more than {MAX_DEPTH} levels deep"),
+            ));
+        }
+        self.depth += 1;
+        let r = f(self);
+        self.depth -= 1;
+        r
+    }
+
+    fn expr(&mut self) -> PResult<Expr> {
+        self.nested(|p| {
+            let mut l = p.imp()?;
+            while p.is_op("<->") || p.is_kw("iff") {
+                p.pos += 1;
+                let r = p.imp()?;
+                l = bin(BinOp::Iff, l, r);
+            }
+            Ok(l)
+        })
+    }
+
+    fn imp(&mut self) -> PResult<Expr> {
+        let l = self.or()?;
+        if self.is_op("->") || self.is_kw("implies") {
+            self.pos += 1;
+            let r = self.nested(|p| p.imp())?;
+            return Ok(bin(BinOp::Implies, l, r));
+        }
+        Ok(l)
+    }
+
+    fn or(&mut self) -> PResult<Expr> {
+        let mut l = self.and()?;
+        loop {
+            let op = if self.is_op("|") || self.is_kw("or") {
+                BinOp::Or
+            } else if self.is_kw("xor") {
+                BinOp::Xor
+            } else {
+                return Ok(l);
+            };
+            self.pos += 1;
+            let r = self.and()?;
+            l = bin(op, l, r);
+        }
+    }
+
+    fn and(&mut self) -> PResult<Expr> {
+        let mut l = self.past()?;
+        while self.is_op("&") || self.is_kw("and") {
+            self.pos += 1;
+            let r = self.past()?;
+            l = bin(BinOp::And, l, r);
+        }
+        Ok(l)
+    }
+
+    fn past(&mut self) -> PResult<Expr> {
+        let mut l = self.cmp()?;
+        loop {
+            let f = match self.peek() {
+                Some(T::Ident(s)) if s == "S" || s == "SINCE" => "since",
+                Some(T::Ident(s)) if s == "T" || s == "TRIGGERED" => "triggered",
+                _ => return Ok(l),
+            };
+            let at = self.here();
+            self.pos += 1;
+            let r = self.cmp()?;
+            let span = l.span.join(r.span);
+            l = Expr::new(ExprKind::Call(Ident::new(f, at), vec![l, r]), span);
+        }
+    }
+
+    fn cmp(&mut self) -> PResult<Expr> {
+        let l = self.sum()?;
+        let op = match self.peek() {
+            Some(T::Op("=")) => BinOp::Eq,
+            Some(T::Op("!=")) => BinOp::Ne,
+            Some(T::Op("<")) => BinOp::Lt,
+            Some(T::Op("<=")) => BinOp::Le,
+            Some(T::Op(">")) => BinOp::Gt,
+            Some(T::Op(">=")) => BinOp::Ge,
+            Some(T::Ident(s)) if s == "in" => {
+                self.pos += 1;
+                self.expect_op("{")?;
+                let mut vs = Vec::new();
+                loop {
+                    vs.push(self.expr()?);
+                    if self.eat_op("}") {
+                        break;
+                    }
+                    self.expect_op(",")?;
+                }
+                let span = l.span.join(self.prev());
+                return Ok(Expr::new(ExprKind::In(Box::new(l), vs), span));
+            }
+            _ => return Ok(l),
+        };
+        self.pos += 1;
+        let r = self.sum()?;
+        Ok(bin(op, l, r))
+    }
+
+    fn sum(&mut self) -> PResult<Expr> {
+        let mut l = self.unary()?;
+        loop {
+            let op = if self.is_op("+") {
+                BinOp::Add
+            } else if self.is_op("-") {
+                BinOp::Sub
+            } else if self.is_op("*") || self.is_op("/") || self.is_kw("mod") {
+                return Err(self.unsupported(self.here(), "multiplication, division and `mod` are"));
+            } else {
+                return Ok(l);
+            };
+            self.pos += 1;
+            let r = self.unary()?;
+            l = bin(op, l, r);
+        }
+    }
+
+    fn unary(&mut self) -> PResult<Expr> {
+        let at = self.here();
+        if self.is_op("!") || self.is_kw("not") {
+            self.pos += 1;
+            let e = self.nested(|p| p.unary())?;
+            let span = at.join(e.span);
+            return Ok(Expr::new(ExprKind::Unary(UnOp::Not, Box::new(e)), span));
+        }
+        if self.is_op("-") {
+            self.pos += 1;
+            let e = self.nested(|p| p.unary())?;
+            let span = at.join(e.span);
+            return Ok(Expr::new(ExprKind::Unary(UnOp::Neg, Box::new(e)), span));
+        }
+        let past = match self.peek() {
+            Some(T::Ident(s)) => match s.as_str() {
+                "PREV" | "Y" => Some("prev"),
+                "ONCE" | "O" => Some("once"),
+                "HISTORICALLY" | "H" => Some("historically"),
+                _ => None,
+            },
+            _ => None,
+        };
+        if let Some(f) = past {
+            self.pos += 1;
+            let e = self.nested(|p| p.unary())?;
+            let span = at.join(e.span);
+            return Ok(Expr::new(ExprKind::Call(Ident::new(f, at), vec![e]), span));
+        }
+        self.primary()
+    }
+
+    fn primary(&mut self) -> PResult<Expr> {
+        let at = self.here();
+        match self.peek().cloned() {
+            Some(T::Int(v)) => {
+                self.pos += 1;
+                Ok(Expr::new(ExprKind::Int(v), at))
+            }
+            Some(T::Op("(")) => {
+                self.pos += 1;
+                let e = self.expr()?;
+                self.expect_op(")")?;
+                Ok(Expr::new(e.kind, at.join(self.prev())))
+            }
+            Some(T::Ident(s)) => {
+                self.pos += 1;
+                match s.as_str() {
+                    "true" | "TRUE" => return Ok(Expr::new(ExprKind::Bool(true), at)),
+                    "false" | "FALSE" => return Ok(Expr::new(ExprKind::Bool(false), at)),
+                    "forall" | "exists" => {
+                        return Err(self.unsupported(at, "quantifiers (`forall`, `exists`) are"))
+                    }
+                    "if" => return Err(self.unsupported(at, "`if .. then .. else` is")),
+                    "regexp" => return Err(self.unsupported(at, "`regexp` is")),
+                    _ => {}
+                }
+                if self.is_op("[") {
+                    return Err(self.unsupported(self.here(), "array indexing is"));
+                }
+                if self.is_op(".") {
+                    return Err(
+                        self.unsupported(self.here(), "`.sum`, `.min`, `.max` and `.all` are")
+                    );
+                }
+                if self.eat_op("(") {
+                    let mut args = Vec::new();
+                    if !self.eat_op(")") {
+                        loop {
+                            args.push(self.expr()?);
+                            if self.eat_op(")") {
+                                break;
+                            }
+                            self.expect_op(",")?;
+                        }
+                    }
+                    let span = at.join(self.prev());
+                    return Ok(Expr::new(ExprKind::Call(Ident::new(s, at), args), span));
+                }
+                Ok(Expr::new(ExprKind::Path(vec![Ident::new(s, at)]), at))
+            }
+            _ => Err(self.unexpected("an expression")),
+        }
+    }
+}
+
+fn bin(op: BinOp, l: Expr, r: Expr) -> Expr {
+    let span = l.span.join(r.span);
+    Expr::new(ExprKind::Binary(op, Box::new(l), Box::new(r)), span)
+}
+
+fn capitalize(s: &str) -> String {
+    let mut c = s.chars();
+    match c.next() {
+        Some(f) => f.to_uppercase().chain(c).collect(),
+        None => String::new(),
+    }
+}
+
+/// Reads Spectra text as one machine (named by the `spec` / `module` line, else `name`).
+/// All errors are collected; each item with an error is skipped up to its `;`.
+pub fn import(text: &str, name: &str) -> Result<File, Diagnostics> {
+    let toks = lex(text).map_err(|d| Diagnostics(vec![d]))?;
+    let end = toks.last().map_or(Span::at(1, 0, 1), |t| t.span);
+    let mut p = P {
+        toks,
+        pos: 0,
+        depth: 0,
+        end,
+    };
+    let mut errors: Vec<Diagnostic> = Vec::new();
+    let start = p.here();
+    let mut mname = Ident::new(name, start);
+    if p.eat_kw("spec") || p.eat_kw("module") {
+        match p.ident("the spec's name") {
+            Ok(n) => mname = n,
+            Err(d) => errors.push(d),
+        }
+        p.eat_op(";");
+    }
+    let mut enums: Vec<EnumDecl> = Vec::new();
+    let mut vars: [Vec<VarDecl>; 3] = Default::default();
+    let mut defines: Vec<Define> = Vec::new();
+    let mut assume: Vec<Clause> = Vec::new();
+    let mut guarantee: Vec<Clause> = Vec::new();
+    while p.peek().is_some() {
+        let at = p.here();
+        let r = (|| -> PResult<()> {
+            let Some(T::Ident(kw)) = p.peek().cloned() else {
+                return Err(p.unexpected(
+                    "`type`, `env`, `sys`, `aux`, `define`, `predicate`, `asm` or `gar`",
+                ));
+            };
+            match kw.as_str() {
+                "type" => {
+                    p.pos += 1;
+                    let n = p.ident("a type name")?;
+                    p.expect_op("=")?;
+                    if p.is_op("{") {
+                        let variants = p.variants()?;
+                        enums.push(EnumDecl {
+                            name: n,
+                            variants,
+                            span: at.join(p.prev()),
+                        });
+                    } else {
+                        return Err(p.unsupported(p.here(), "type aliases other than `{A, B, ..}` are"));
+                    }
+                    p.expect_op(";")?;
+                }
+                "env" | "sys" | "aux" => {
+                    p.pos += 1;
+                    // `env boolean x;`: the type, then the name.
+                    let n_peek = match (p.peek(), p.peek_at(1)) {
+                        (Some(T::Ident(_)), Some(T::Ident(n))) => Some(n.clone()),
+                        _ => None,
+                    };
+                    let var_hint = n_peek.unwrap_or_default();
+                    let ty = p.ty(&var_hint, &mut enums)?;
+                    let n = p.ident("a variable name")?;
+                    let init = if p.eat_op("=") { Some(p.expr()?) } else { None };
+                    p.expect_op(";")?;
+                    let k = match kw.as_str() {
+                        "env" => 0,
+                        "sys" => 1,
+                        _ => 2,
+                    };
+                    vars[k].push(VarDecl {
+                        docs: Vec::new(),
+                        name: n,
+                        ty,
+                        init,
+                    });
+                }
+                "define" => {
+                    p.pos += 1;
+                    // One or more `name := expr;`.
+                    loop {
+                        let n = p.ident("a define's name")?;
+                        if p.is_op("[") {
+                            return Err(p.unsupported(p.here(), "array defines are"));
+                        }
+                        p.expect_op(":=")?;
+                        let body = p.expr()?;
+                        p.expect_op(";")?;
+                        let span = n.span.join(body.span);
+                        defines.push(Define {
+                            name: n,
+                            params: Vec::new(),
+                            has_parens: false,
+                            body,
+                            span,
+                        });
+                        let next_is_define = matches!((p.peek(), p.peek_at(1)), (Some(T::Ident(_)), Some(T::Op(":="))));
+                        if !next_is_define {
+                            break;
+                        }
+                    }
+                }
+                "predicate" => {
+                    p.pos += 1;
+                    let n = p.ident("a predicate name")?;
+                    p.expect_op("(")?;
+                    let mut params = Vec::new();
+                    if !p.eat_op(")") {
+                        loop {
+                            let hint = match p.peek_at(1) {
+                                Some(T::Ident(s)) => s.clone(),
+                                _ => String::new(),
+                            };
+                            let t = p.ty(&hint, &mut enums)?;
+                            let pn = p.ident("a parameter name")?;
+                            params.push((pn, t));
+                            if p.eat_op(")") {
+                                break;
+                            }
+                            p.expect_op(",")?;
+                        }
+                    }
+                    let body = if p.eat_op(":") {
+                        let b = p.expr()?;
+                        p.expect_op(";")?;
+                        b
+                    } else {
+                        p.expect_op("{")?;
+                        let b = p.expr()?;
+                        p.eat_op(";");
+                        p.expect_op("}")?;
+                        b
+                    };
+                    defines.push(Define {
+                        span: at.join(p.prev()),
+                        name: n,
+                        params,
+                        has_parens: true,
+                        body,
+                    });
+                }
+                "asm" | "assumption" | "gar" | "guarantee" => {
+                    p.pos += 1;
+                    let is_asm = kw == "asm" || kw == "assumption";
+                    let label = match (p.peek(), p.peek_at(1)) {
+                        (Some(T::Ident(_)), Some(T::Op(":"))) => {
+                            let l = p.ident("a name")?;
+                            p.pos += 1;
+                            Some(l)
+                        }
+                        _ => None,
+                    };
+                    let body = if p.eat_kw("ini") {
+                        ClauseBody::Init(p.expr()?)
+                    } else if p.eat_kw("GF") || p.eat_kw("alwEv") {
+                        ClauseBody::InfinitelyOften(p.expr()?)
+                    } else if p.is_kw("G") && p.peek_at(1) == Some(&T::Ident("F".into())) {
+                        p.pos += 2;
+                        ClauseBody::InfinitelyOften(p.expr()?)
+                    } else if p.eat_kw("G") || p.eat_kw("alw") || p.eat_kw("trans") {
+                        ClauseBody::Always(p.expr()?)
+                    } else if p.is_kw("F") || p.is_kw("alwEv") {
+                        return Err(p.unsupported(p.here(), "`F` alone (not under `G`) is"));
+                    } else {
+                        ClauseBody::Init(p.expr()?)
+                    };
+                    p.expect_op(";")?;
+                    let c = Clause {
+                        label,
+                        body,
+                        span: at.join(p.prev()),
+                    };
+                    if is_asm {
+                        assume.push(c);
+                    } else {
+                        guarantee.push(c);
+                    }
+                }
+                "import" => return Err(p.unsupported(at, "`import` is")),
+                "pattern" => return Err(p.unsupported(at, "`pattern` is")),
+                "monitor" => return Err(p.unsupported(at, "`monitor` is")),
+                "counter" => return Err(p.unsupported(at, "`counter` is")),
+                "weight" => return Err(p.unsupported(at, "`weight` is")),
+                "regexp" | "regtest" => return Err(p.unsupported(at, "`regexp` is")),
+                other => {
+                    return Err(Diagnostic::error(
+                        at,
+                        format!("expected `type`, `env`, `sys`, `aux`, `define`, `predicate`, `asm` or `gar`, found `{other}`"),
+                    ))
+                }
+            }
+            Ok(())
+        })();
+        if let Err(d) = r {
+            errors.push(d);
+            if p.pos < p.toks.len() && p.here().line == at.line && p.here().col == at.col {
+                p.pos += 1;
+            }
+            p.skip_to_semi();
+        }
+    }
+    if !errors.is_empty() {
+        return Err(Diagnostics(errors));
+    }
+    let mut items: Vec<MachineItem> = enums.into_iter().map(MachineItem::Enum).collect();
+    for (k, vs) in vars.into_iter().enumerate() {
+        if vs.is_empty() {
+            continue;
+        }
+        let span = vs[0].name.span;
+        items.push(MachineItem::Vars(VarBlock {
+            kind: [VarKind::Env, VarKind::Sys, VarKind::Aux][k],
+            vars: vs,
+            span,
+        }));
+    }
+    items.extend(defines.into_iter().map(MachineItem::Define));
+    items.push(MachineItem::Assume(assume));
+    items.push(MachineItem::Guarantee(guarantee));
+    Ok(File {
+        consts: Vec::new(),
+        machines: vec![Machine {
+            docs: Vec::new(),
+            attrs: Vec::new(),
+            public: false,
+            kind: MachineKind::Machine,
+            name: mname,
+            items,
+            span: start.join(end),
+        }],
+        patterns: Vec::new(),
+        connections: Vec::new(),
+    })
+}

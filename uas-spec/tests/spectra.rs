@@ -1,0 +1,271 @@
+//! The Spectra front end: the shared Example 1 specs give the verdicts of their structuredslugs
+//! twins; each construct against a hand-written `.gr1` equivalent (same verdict and the same
+//! number of winning states, by the brute-force oracle); Spectra's meaning of `PREV` at step 0;
+//! Spectra -> gr1 -> same verdict; and spanned errors for what is not read.
+
+mod oracle;
+
+use std::path::PathBuf;
+use uas_spec::core::Spec;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn spectra(text: &str) -> Spec {
+    let file = uas_spec::spectra::import(text, "S")
+        .unwrap_or_else(|d| panic!("{}\n{text}", d.render("t.spectra", text)));
+    uas_spec::check::check_file(&file)
+        .unwrap_or_else(|d| panic!("{}\n{text}", d.render("t.spectra", text)))
+        .specs
+        .remove(0)
+}
+
+fn gr1(text: &str) -> Spec {
+    uas_spec::check::check_str(text)
+        .unwrap_or_else(|d| panic!("{}\n{text}", d.render("t.gr1", text)))
+        .specs
+        .remove(0)
+}
+
+fn verdict(spec: &Spec) -> bool {
+    uas_spec::solve_spec(spec).unwrap().1.realizable
+}
+
+#[test]
+fn shared_spectra_specs_match_their_slugs_twins() {
+    for (spectra_file, slugs_file) in [
+        (
+            "example1_actuator.spectra",
+            "example1_actuator.structuredslugs",
+        ),
+        (
+            "example1_actuator_paper.spectra",
+            "example1_actuator_paper.structuredslugs",
+        ),
+        (
+            "example1_monitor.spectra",
+            "example1_monitor.structuredslugs",
+        ),
+        (
+            "example1_unrealizable.spectra",
+            "example1_unrealizable_latched.structuredslugs",
+        ),
+    ] {
+        let dir = root().join("../shared/specs");
+        let s = std::fs::read_to_string(dir.join(spectra_file)).unwrap();
+        let t = std::fs::read_to_string(dir.join(slugs_file)).unwrap();
+        let a = spectra(&s);
+        let b = uas_spec::check::check_file(&uas_spec::slugs::import(&t, "S").unwrap())
+            .unwrap()
+            .specs
+            .remove(0);
+        assert_eq!(verdict(&a), verdict(&b), "{spectra_file} vs {slugs_file}");
+    }
+}
+
+/// The Spectra text and its `.gr1` equivalent agree on the verdict and, state by state, on the
+/// number of winning states (the oracle, on the same variables).
+fn same(spectra_text: &str, gr1_text: &str) {
+    let a = spectra(spectra_text);
+    let b = gr1(gr1_text);
+    let oa = oracle::solve(&a).unwrap();
+    let ob = oracle::solve(&b).unwrap();
+    assert_eq!(
+        oa.realizable, ob.realizable,
+        "verdicts differ:\n{spectra_text}"
+    );
+    assert_eq!(
+        oa.winning, ob.winning,
+        "winning regions differ:\n{spectra_text}"
+    );
+    assert_eq!(
+        verdict(&a),
+        oa.realizable,
+        "engine vs oracle:\n{spectra_text}"
+    );
+}
+
+#[test]
+fn constructs_mean_what_their_gr1_equivalents_mean() {
+    // Types, inline and named enums, ranges; ini / G / alw / trans / GF / alwEv; a
+    // constraint without an operator is initial; names; comments.
+    same(
+        "spec A
+         type Color = {Red, Green, Blue};
+         env Color c;            // a comment
+         sys {Lo, Hi} level;     -- another
+         sys Int(0..3) n;
+         /* a block
+            comment */
+         asm c = Red;
+         asm fair: alwEv c = Blue;
+         gar ini n = 0;
+         gar step: G next(n) = n | next(n) = n + 1 | next(n) = 0;
+         gar alw level = Hi -> n > 1;
+         gar trans next(c) = Green -> next(level) = Lo;
+         gar GF n = 3;
+         gar G F level = Hi;",
+        "machine A {
+            enum Color { Red, Green, Blue }
+            enum LevelType { Lo, Hi }
+            env { c: Color }
+            sys { level: LevelType, n: 0..=3 }
+            assume { init c == Color::Red; fair: infinitely_often c == Color::Blue; }
+            guarantee {
+                init n == 0;
+                step: always next(n) == n | next(n) == n + 1 | next(n) == 0;
+                always level == LevelType::Hi -> n > 1;
+                always next(c) == Color::Green -> next(level) == LevelType::Lo;
+                infinitely_often n == 3;
+                infinitely_often level == LevelType::Hi;
+            }
+        }",
+    );
+    // Operators: iff, implies, xor, and, or, not, in {..}, !=, <=, >=, -.
+    same(
+        "spec B
+         env boolean a; env boolean b; sys boolean x; sys Int(0..2) k;
+         gar G next(x) iff (a implies b) xor (not a and b or a & !b);
+         gar G next(k) in {0, 2} -> next(k) != 1 & next(k) <= 2 & next(k) >= 0 & next(k) - 1 < 2;",
+        "machine B {
+            env { a: bool, b: bool } sys { x: bool, k: 0..=2 }
+            guarantee {
+                always next(x) <-> (a -> b) ^ (!a & b | a & !b);
+                always next(k) in {0, 2} -> next(k) != 1 & next(k) <= 2 & next(k) >= 0 & next(k) - 1 < 2;
+            }
+        }",
+    );
+    // define (several in one block) and predicate with parameters, both call forms.
+    same(
+        "spec C
+         env boolean a; env boolean b; sys boolean x;
+         define both := a & b; either := a | b;
+         predicate follows(boolean p, boolean q): p -> q;
+         predicate same(boolean p) { p <-> x; }
+         gar G follows(next(both), next(x));
+         gar G follows(next(x), next(either));",
+        "machine C {
+            env { a: bool, b: bool } sys { x: bool }
+            define both = a & b; define either = a | b;
+            define follows(p: bool, q: bool) = p -> q;
+            guarantee {
+                always follows(next(both), next(x));
+                always follows(next(x), next(either));
+            }
+        }",
+    );
+    // Past operators, long and short names, prefix and infix.
+    same(
+        "spec D
+         env boolean a; env boolean b; sys boolean x; sys boolean y;
+         gar alw x <-> (PREV a | ONCE b) & HISTORICALLY (a | b | Y a);
+         gar alw y <-> (a SINCE b) | (a T b) | O (a S b) | H a;",
+        "machine D {
+            env { a: bool, b: bool } sys { x: bool, y: bool }
+            guarantee {
+                always x <-> (prev(a) | once(b)) & historically(a | b | prev(a));
+                always y <-> since(a, b) | triggered(a, b) | once(since(a, b)) | historically(a);
+            }
+        }",
+    );
+}
+
+#[test]
+fn prev_is_false_at_step_zero_as_in_spectra() {
+    // The system must copy PREV(a) at step 0: that is false whatever `a` is.
+    assert!(verdict(&spectra(
+        "spec P env boolean a; sys boolean x; gar ini x <-> PREV a; gar ini !x;"
+    )));
+    assert!(!verdict(&spectra(
+        "spec P env boolean a; sys boolean x; gar ini x <-> PREV a; gar ini x;"
+    )));
+}
+
+#[test]
+fn spectra_to_gr1_keeps_the_verdict() {
+    for f in [
+        "example1_actuator.spectra",
+        "example1_actuator_paper.spectra",
+        "example1_monitor.spectra",
+    ] {
+        let s = std::fs::read_to_string(root().join("../shared/specs").join(f)).unwrap();
+        let a = spectra(&s);
+        let printed = uas_spec::print::to_gr1(&a);
+        let b = gr1(&printed);
+        assert_eq!(verdict(&a), verdict(&b), "{f}");
+    }
+}
+
+fn errors(text: &str) -> Vec<String> {
+    match uas_spec::spectra::import(text, "S") {
+        Ok(file) => match uas_spec::check::check_file(&file) {
+            Ok(_) => Vec::new(),
+            Err(d) => d
+                .errors()
+                .map(|e| format!("{}:{}: {}", e.span.line, e.span.col + 1, e.message))
+                .collect(),
+        },
+        Err(d) => d
+            .errors()
+            .map(|e| format!("{}:{}: {}", e.span.line, e.span.col + 1, e.message))
+            .collect(),
+    }
+}
+
+#[test]
+fn unsupported_constructs_are_spanned_errors_all_at_once() {
+    let want = [
+        "2:1: Spectra `import` is recognized but not supported yet",
+        "3:12: Spectra arrays are recognized but not supported yet",
+        "5:1: Spectra `counter` is recognized but not supported yet",
+        "6:9: Spectra multiplication, division and `mod` are recognized but not supported yet",
+        "7:7: Spectra quantifiers (`forall`, `exists`) are recognized but not supported yet",
+        "8:1: Spectra `weight` is recognized but not supported yet",
+    ];
+    // The lexer stops at the first bad character (`$`), so that one comes alone.
+    assert_eq!(
+        errors("spec E sys boolean x; gar G x $ x;"),
+        ["1:31: unexpected character `$`"]
+    );
+    let es = errors(
+        "spec E
+import \"DwyerPatterns.spectra\";
+env boolean[3] a;
+sys Int(0..3) n;
+counter c(0..3) { inc: true; }
+gar G n * 2 = 2;
+gar G forall i in Int(0..2). true;
+weight 3 n = 1;",
+    );
+    for w in want {
+        assert!(es.iter().any(|e| e == w), "missing {w:?} in {es:#?}");
+    }
+    assert_eq!(es.len(), want.len(), "{es:#?}");
+}
+
+#[test]
+fn checker_errors_point_into_the_spectra_text() {
+    let es = errors("spec E\nenv boolean a;\nsys boolean x;\ngar G next(x) = b;\nasm G next(x);");
+    assert!(es.iter().any(|e| e.starts_with("4:17: unknown")), "{es:#?}");
+    assert!(
+        es.iter()
+            .any(|e| e.starts_with("5:12: an assumption cannot use `next` of sys variable `x`")),
+        "{es:#?}"
+    );
+}
+
+#[test]
+fn cli_reads_spectra_by_extension() {
+    let exe = env!("CARGO_BIN_EXE_uas-spec");
+    let f = root().join("../shared/specs/example1_actuator_paper.spectra");
+    let o = std::process::Command::new(exe)
+        .args(["check", "-q", f.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("Example1ActuatorPaper: unrealizable"), "{out}");
+    assert!(out.contains("these 4 guarantees conflict"), "{out}");
+    assert!(out.contains("example1_actuator_paper.spectra:"), "{out}");
+}
