@@ -13,7 +13,8 @@
 //! constraint:= ("ini")? expr ";" | ("G" | "alw" | "trans") expr ";" | ("GF" | "alwEv") expr ";"
 //! expr      := imp (("<->" | "iff") imp)*
 //! imp       := or (("->" | "implies") imp)?                 -- right-associative
-//! or        := and (("|" | "or" | "xor") and)*
+//! or        := xor (("|" | "or") xor)*
+//! xor       := and ("xor" and)*
 //! and       := past (("&" | "and") past)*
 //! past      := cmp (("S" | "SINCE" | "T" | "TRIGGERED") cmp)*
 //! cmp       := sum (("=" | "!=" | "<" | "<=" | ">" | ">=") sum)? | sum "in" "{" expr,* "}"
@@ -375,29 +376,32 @@ impl P {
     }
 
     fn or(&mut self) -> PResult<Expr> {
+        let mut terms = vec![self.xor()?];
+        while self.is_op("|") || self.is_kw("or") {
+            self.pos += 1;
+            terms.push(self.xor()?);
+        }
+        Ok(balanced(BinOp::Or, terms))
+    }
+
+    /// `xor` binds tighter than `|` and looser than `&`, as `^` in our language.
+    fn xor(&mut self) -> PResult<Expr> {
         let mut l = self.and()?;
-        loop {
-            let op = if self.is_op("|") || self.is_kw("or") {
-                BinOp::Or
-            } else if self.is_kw("xor") {
-                BinOp::Xor
-            } else {
-                return Ok(l);
-            };
+        while self.is_kw("xor") {
             self.pos += 1;
             let r = self.and()?;
-            l = bin(op, l, r);
+            l = bin(BinOp::Xor, l, r);
         }
+        Ok(l)
     }
 
     fn and(&mut self) -> PResult<Expr> {
-        let mut l = self.past()?;
+        let mut terms = vec![self.past()?];
         while self.is_op("&") || self.is_kw("and") {
             self.pos += 1;
-            let r = self.past()?;
-            l = bin(BinOp::And, l, r);
+            terms.push(self.past()?);
         }
-        Ok(l)
+        Ok(balanced(BinOp::And, terms))
     }
 
     fn past(&mut self) -> PResult<Expr> {
@@ -548,6 +552,15 @@ impl P {
             _ => Err(self.unexpected("an expression")),
         }
     }
+}
+
+/// `t1 op t2 op ..` as a balanced tree (depth `log n`).
+fn balanced(op: BinOp, mut terms: Vec<Expr>) -> Expr {
+    if terms.len() == 1 {
+        return terms.pop().expect("one term");
+    }
+    let right = terms.split_off(terms.len() / 2);
+    bin(op, balanced(op, terms), balanced(op, right))
 }
 
 fn bin(op: BinOp, l: Expr, r: Expr) -> Expr {

@@ -269,3 +269,115 @@ fn cli_reads_spectra_by_extension() {
     assert!(out.contains("these 4 guarantees conflict"), "{out}");
     assert!(out.contains("example1_actuator_paper.spectra:"), "{out}");
 }
+
+mod hostile {
+    use proptest::prelude::*;
+
+    const WORDS: &[&str] = &[
+        "spec",
+        "module",
+        "type",
+        "env",
+        "sys",
+        "aux",
+        "boolean",
+        "Int",
+        "define",
+        "predicate",
+        "asm",
+        "gar",
+        "ini",
+        "G",
+        "GF",
+        "alw",
+        "alwEv",
+        "trans",
+        "next",
+        "PREV",
+        "ONCE",
+        "HISTORICALLY",
+        "S",
+        "T",
+        "SINCE",
+        "in",
+        "x",
+        "y",
+        "A",
+        "B",
+        "0",
+        "3",
+        "(",
+        ")",
+        "{",
+        "}",
+        ",",
+        ";",
+        ":",
+        ":=",
+        "=",
+        "!=",
+        "<",
+        "->",
+        "<->",
+        "&",
+        "|",
+        "!",
+        "+",
+        "-",
+        "..",
+        "/*",
+        "*/",
+        "//",
+        "\n",
+        "\"",
+        "[",
+        "]",
+        "*",
+        "mod",
+        "import",
+        "counter",
+    ];
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 2000, failure_persistence: None, ..ProptestConfig::default() })]
+
+        /// Token soup and raw bytes: the importer and the checker answer, never panic.
+        #[test]
+        fn never_panics(words in proptest::collection::vec(0..WORDS.len(), 0..60),
+                        bytes in proptest::collection::vec(any::<u8>(), 0..80)) {
+            let text: String = words.iter().map(|&i| WORDS[i]).collect::<Vec<_>>().join(" ");
+            if let Ok(f) = uas_spec::spectra::import(&text, "S") {
+                let _ = uas_spec::check::check_file(&f);
+            }
+            let raw = String::from_utf8_lossy(&bytes);
+            if let Ok(f) = uas_spec::spectra::import(&raw, "S") {
+                let _ = uas_spec::check::check_file(&f);
+            }
+        }
+
+        /// Deep nesting is an error, not a stack overflow.
+        #[test]
+        fn deep_nesting_is_an_error(depth in 150usize..5000) {
+            let text = format!("spec D sys boolean x; gar G {}x{};", "(".repeat(depth), ")".repeat(depth));
+            let r = std::thread::Builder::new()
+                .stack_size(8 << 20)
+                .spawn(move || uas_spec::spectra::import(&text, "S").map(|_| ()).map_err(|d| d.to_string()))
+                .unwrap()
+                .join()
+                .unwrap();
+            if depth > 200 {
+                prop_assert!(r.unwrap_err().contains("nested more than"));
+            }
+        }
+    }
+}
+
+#[test]
+fn long_chains_stay_shallow() {
+    // 100k conjuncts and disjuncts check on the test thread's stack.
+    let conj = vec!["a"; 100_000].join(" & ");
+    let disj = vec!["a"; 100_000].join(" | ");
+    let text = format!("spec L env boolean a; sys boolean x; gar G x -> {conj}; gar G x | {disj};");
+    let spec = spectra(&text);
+    assert_eq!(spec.vars.len(), 2);
+}
