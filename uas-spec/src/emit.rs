@@ -746,7 +746,8 @@ pub fn generate(m: &MachineCode) -> TokenStream {
 /// message.
 pub fn compile_errors(diags: &[Diagnostic]) -> TokenStream {
     let mut out = TokenStream::new();
-    for d in diags.iter().filter(|d| d.is_error()) {
+    let mut warnings = 0usize;
+    for d in diags {
         let mut msg = d.message.clone();
         for (note, at) in &d.notes {
             match at {
@@ -756,9 +757,29 @@ pub fn compile_errors(diags: &[Diagnostic]) -> TokenStream {
                 _ => msg.push_str(&format!("\nnote: {note}")),
             }
         }
-        out.extend(compile_error_at(d.span.pm, &msg));
+        if d.is_error() {
+            out.extend(compile_error_at(d.span.pm, &msg));
+        } else {
+            out.extend(warning_at(d.span.pm, &msg, warnings));
+            warnings += 1;
+        }
     }
     out
+}
+
+/// A compiler warning at `span` on stable Rust: the use of a `#[deprecated]` item whose note
+/// is the message (proc macros have no warning API on stable). `k` keeps the names apart.
+pub fn warning_at(span: Span, msg: &str, k: usize) -> TokenStream {
+    let name = proc_macro2::Ident::new(&format!("__gr1_warning_{k}"), span);
+    let note = Literal::string(&format!("gr1 warning: {msg}"));
+    quote_spanned!(span=>
+        const _: () = {
+            #[deprecated(note = #note)]
+            #[allow(non_camel_case_types)]
+            struct #name;
+            let _ = #name;
+        };
+    )
 }
 
 /// One `::core::compile_error!` with every token at `span`.

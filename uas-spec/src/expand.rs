@@ -319,10 +319,13 @@ impl Source {
             // Tokens of a file have no place in the user's code: point at the path literal
             // and say where in the file.
             for d in &mut diags {
-                if d.is_error() {
-                    let msg = d.render(rel, text);
-                    *d = Diagnostic::error(DiagSpan::from_pm(*span), msg.trim_end().to_string());
-                }
+                let msg = d.render(rel, text);
+                let at = DiagSpan::from_pm(*span);
+                *d = if d.is_error() {
+                    Diagnostic::error(at, msg.trim_end().to_string())
+                } else {
+                    Diagnostic::warning(at, msg.trim_end().to_string())
+                };
             }
         }
         let ok = !diags.iter().any(|d| d.is_error());
@@ -363,6 +366,7 @@ pub fn pipeline(file: &ast::File) -> (Vec<Diagnostic>, Vec<MachineCode>) {
             }
         }
         Ok(checked) => {
+            diags.extend(checked.warnings.iter().cloned());
             for spec in &checked.specs {
                 let public = file
                     .machines
