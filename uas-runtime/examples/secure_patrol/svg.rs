@@ -58,8 +58,15 @@ fn render(zones: &ZoneMap, o: &Outcome) -> String {
     let _ = writeln!(out, r#"<rect width="100%" height="100%" fill="white"/>"#);
     let _ = writeln!(
         out,
-        r#"<text x="20" y="24" font-size="16">Secure patrol: Example 1 guard — track over zones (north up, {:.0} m grid)</text>"#,
-        10.0
+        r#"<text x="20" y="24" font-size="16">Secure patrol: Example 1 guard, the flown track over the zones (north up)</text>"#
+    );
+    // A 50 m scale bar.
+    let _ = writeln!(
+        out,
+        r#"<line x1="{:.1}" y1="50" x2="{:.1}" y2="50" stroke="black" stroke-width="2"/><text x="{:.1}" y="45">50 m</text>"#,
+        w - 30.0 - 50.0 * s,
+        w - 30.0,
+        w - 30.0 - 50.0 * s
     );
     for z in &zones.zones {
         let poly: Vec<String> = z
