@@ -1301,10 +1301,10 @@ impl<'a> Checker<'a> {
             return false;
         }
         if self.depth + depth > MAX_EXPANSION_DEPTH {
-            let via = if self.expanding.is_empty() {
-                String::new()
-            } else {
-                format!(" (through {})", self.expanding.join(" -> "))
+            let via = match self.expanding.as_slice() {
+                [] => String::new(),
+                [d] => format!(" (in define `{d}`)"),
+                [d, rest @ ..] => format!(" (in define `{d}` and {} defines it uses)", rest.len()),
             };
             self.err(
                 span,

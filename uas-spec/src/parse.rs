@@ -1022,7 +1022,9 @@ impl<'a> Parser<'a> {
         let lhs = self.or()?;
         if self.is_op("->") || self.is_op("=>") {
             self.bump();
-            let rhs = self.imp()?;
+            // `->` is right-associative: each one nests its right side a level deeper.
+            let at = self.here();
+            let rhs = self.nested(at, Self::imp)?;
             return Ok(bin(BinOp::Implies, lhs, rhs));
         }
         Ok(lhs)

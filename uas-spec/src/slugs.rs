@@ -518,27 +518,40 @@ fn polish(l: &SrcLine, bools: &HashSet<String>) -> Option<Result<Expr, Diagnosti
     {
         return None;
     }
-    let mut stack: Vec<Expr> = Vec::new();
+    // Each operand with the depth of its tree, which is limited as in infix formulas.
+    let mut stack: Vec<(Expr, usize)> = Vec::new();
     for (t, col) in toks.iter().rev() {
         let span = sp(l.no, *col, t.chars().count());
+        let depth = match t.as_str() {
+            "|" | "&" | "^" => stack.iter().rev().take(2).map(|(_, d)| d + 1).max()?,
+            "!" => stack.last()?.1 + 1,
+            _ => 1,
+        };
+        if depth > MAX_DEPTH {
+            return Some(Err(Diagnostic::error(
+                span,
+                format!("formula nested too deeply (more than {MAX_DEPTH} levels)"),
+            )));
+        }
         match t.as_str() {
             "|" | "&" | "^" => {
-                let a = stack.pop()?;
-                let b = stack.pop()?;
+                let (a, _) = stack.pop()?;
+                let (b, _) = stack.pop()?;
                 let op = match t.as_str() {
                     "|" => BinOp::Or,
                     "&" => BinOp::And,
                     _ => BinOp::Xor,
                 };
                 let s = span.join(a.span).join(b.span);
-                stack.push(Expr::new(ExprKind::Binary(op, Box::new(a), Box::new(b)), s));
+                let e = Expr::new(ExprKind::Binary(op, Box::new(a), Box::new(b)), s);
+                stack.push((e, depth));
             }
             "!" => {
-                let a = stack.pop()?;
+                let (a, _) = stack.pop()?;
                 let s = span.join(a.span);
-                stack.push(Expr::new(ExprKind::Unary(UnOp::Not, Box::new(a)), s));
+                stack.push((Expr::new(ExprKind::Unary(UnOp::Not, Box::new(a)), s), depth));
             }
-            "0" | "1" => stack.push(Expr::new(ExprKind::Bool(t == "1"), span)),
+            "0" | "1" => stack.push((Expr::new(ExprKind::Bool(t == "1"), span), 1)),
             _ => {
                 let (name, primed) = match t.strip_suffix('\'') {
                     Some(n) => (n, true),
@@ -553,15 +566,15 @@ fn polish(l: &SrcLine, bools: &HashSet<String>) -> Option<Result<Expr, Diagnosti
                     sp(l.no, *col, nlen),
                 );
                 stack.push(if primed {
-                    prime(path, sp(l.no, col + nlen, 1))
+                    (prime(path, sp(l.no, col + nlen, 1)), 2)
                 } else {
-                    path
+                    (path, 1)
                 });
             }
         }
     }
     if stack.len() == 1 {
-        stack.pop().map(Ok)
+        stack.pop().map(|(e, _)| Ok(e))
     } else {
         None
     }
