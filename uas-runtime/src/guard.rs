@@ -17,11 +17,12 @@
 //!
 //! **Both.** The guard asks the autopilot for its streams, sends its own heartbeat, ticks the
 //! [`Runner`] at a fixed rate from the autopilot's first heartbeat on (a guard started while
-//! the vehicle flies breaks the machines' initial assumptions: failsafe), and carries out the requested mode with `COMMAND_LONG`
-//! `MAV_CMD_DO_SET_MODE`, waiting for the `COMMAND_ACK` and retrying, for as long as the
-//! vehicle is armed and in another mode. No heartbeat from the autopilot within the timeout
+//! the vehicle flies breaks the machines' initial assumptions: failsafe), and carries out the
+//! requested mode with `COMMAND_LONG` `MAV_CMD_DO_SET_MODE`, waiting for the `COMMAND_ACK`
+//! and retrying, for as long as the vehicle is armed and in another mode. No heartbeat from the autopilot within the timeout
 //! trips the link-loss failsafe (the safe mode is still commanded: a link is often lost in one
 //! direction only). Each tick can be written to a trace file ([`crate::trace`]).
+
 // ArduPilot still sends and expects messages that MAVLink has deprecated (SET_MODE,
 // REQUEST_DATA_STREAM, MISSION_ITEM, MISSION_REQUEST, MISSION_SET_CURRENT).
 #![allow(deprecated)]
@@ -207,7 +208,8 @@ pub fn classify(msg: &MavMessage) -> Option<Command> {
         MavMessage::MISSION_CLEAR_ALL(_) => Some(Command::MissionClear),
         MavMessage::MISSION_COUNT(c) => Some(Command::MissionUpload { count: c.count }),
         MavMessage::MISSION_WRITE_PARTIAL_LIST(c) => Some(Command::MissionUpload {
-            count: (c.end_index - c.start_index).max(0) as u16 + 1,
+            // i32: the difference of two i16 can overflow an i16.
+            count: (c.end_index as i32 - c.start_index as i32 + 1).clamp(0, u16::MAX as i32) as u16,
         }),
         MavMessage::MISSION_ITEM_INT(i) => Some(Command::MissionItem {
             seq: i.seq,
@@ -1221,6 +1223,18 @@ mod tests {
             })
         );
         assert_eq!(classify(&MavMessage::HEARTBEAT(Default::default())), None);
+        // Hostile values do not overflow.
+        let partial = MavMessage::MISSION_WRITE_PARTIAL_LIST(MISSION_WRITE_PARTIAL_LIST_DATA {
+            start_index: i16::MIN,
+            end_index: i16::MAX,
+            ..Default::default()
+        });
+        assert_eq!(
+            classify(&partial),
+            Some(Command::MissionUpload { count: u16::MAX })
+        );
+        let nan = long(MavCmd::MAV_CMD_DO_SET_MODE, f32::NAN, f32::NAN, 0.0);
+        assert_eq!(classify(&nan), Some(Command::SetMode(u32::MAX)));
         assert_eq!(Command::MissionStart.target_mode(), Some(copter_mode::AUTO));
         assert_eq!(
             Command::ParamSet {

@@ -11,6 +11,7 @@
 //! [`LinkEvent`]s to a channel shared by all links, so that one loop can wait on several links
 //! with one timeout. Nothing here panics on network input: bad frames are counted in
 //! [`LinkStats`] and dropped.
+
 // ArduPilot still sends and expects messages that MAVLink has deprecated (SET_MODE,
 // REQUEST_DATA_STREAM, MISSION_ITEM, MISSION_REQUEST, MISSION_SET_CURRENT).
 #![allow(deprecated)]

@@ -21,6 +21,7 @@
 //! Simulated time can run faster than the clock (`speedup`); message rates follow the clock.
 //! What it does not model: attitude, wind, RC input, EKF status, fences, parameters (PARAM_SET
 //! is acknowledged with PARAM_VALUE but changes nothing), signing.
+
 // ArduPilot still sends and expects messages that MAVLink has deprecated (SET_MODE,
 // REQUEST_DATA_STREAM, MISSION_ITEM, MISSION_REQUEST, MISSION_SET_CURRENT).
 #![allow(deprecated)]
@@ -847,7 +848,7 @@ impl Vehicle {
                 }
             }
             MAV_CMD_NAV_TAKEOFF => {
-                if self.armed && self.mode == mode::GUIDED && self.landed {
+                if self.armed && self.mode == mode::GUIDED && self.landed && p[6].is_finite() {
                     self.takeoff_alt = Some(p[6].clamp(1.0, 120.0) as f64);
                     MavResult::MAV_RESULT_ACCEPTED
                 } else {
