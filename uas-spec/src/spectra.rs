@@ -23,12 +23,16 @@
 //!            | primary
 //! primary   := "true" | "false" | "TRUE" | "FALSE" | INT | IDENT | IDENT "(" expr,* ")"
 //!            | "next" "(" expr ")" | "(" expr ")"
+//! item      := ... | "monitor" type IDENT "{" (("ini" | "G" | "alw" | "trans")? expr ";")* "}"
+//!            | "counter" IDENT "(" INT ".." INT ")" "{" counter_item* "}"
+//! counter_item := "ini"? expr ";" | ("inc" | "dec" | "reset") ":" expr ";"
+//!            | ("overflow" | "underflow") ":" ("keep" | "false" | "modulo") ";"
 //! ```
 //!
 //! A constraint without a temporal operator is an initial one (Spectra's rule). `//`, `--`
 //! and `/* */` are comments. Constructs of Spectra that are recognized but not read yet
-//! (`import`, `pattern`, `monitor`, `counter`, arrays, quantifiers, `*`, `/`, `mod`,
-//! `weight`, `regexp`) are spanned errors that say so, never a wrong verdict.
+//! (`import`, `pattern`, arrays, quantifiers, `*`, `/`, `mod`, `weight`, `regexp`) are
+//! spanned errors that say so, never a wrong verdict.
 
 use crate::ast::*;
 use crate::diag::{Diagnostic, Diagnostics, Span};
@@ -336,6 +340,148 @@ impl P {
             self.expect_op(",")?;
         }
         Ok(vs)
+    }
+
+    /// The rest of `counter name(lo..hi) { .. }` after the keyword: the variable, its type
+    /// and its defining guarantees (see `docs/spectra.md` for the rules).
+    fn counter(&mut self) -> PResult<(Ident, TypeExpr, Vec<Clause>)> {
+        let n = self.ident("the counter's name")?;
+        let at = n.span;
+        self.expect_op("(")?;
+        let (lo, _) = self.int()?;
+        self.expect_op("..")?;
+        let (hi, _) = self.int()?;
+        self.expect_op(")")?;
+        if lo > hi {
+            return Err(Diagnostic::error(at, "the counter's range is empty"));
+        }
+        self.expect_op("{")?;
+        let mut init: Vec<Expr> = Vec::new();
+        let mut rule: [Option<Expr>; 3] = [None, None, None]; // inc, dec, reset
+        let mut over = "false".to_string();
+        let mut under = "false".to_string();
+        while !self.eat_op("}") {
+            let key = match (self.peek(), self.peek_at(1)) {
+                (Some(T::Ident(k)), Some(T::Op(":"))) => Some(k.clone()),
+                _ => None,
+            };
+            match key.as_deref() {
+                Some(k @ ("inc" | "dec" | "reset")) => {
+                    let ks = self.here();
+                    self.pos += 2;
+                    let i = ["inc", "dec", "reset"]
+                        .iter()
+                        .position(|x| *x == k)
+                        .expect("listed");
+                    if rule[i].is_some() {
+                        return Err(Diagnostic::error(ks, format!("`{k}` is given twice")));
+                    }
+                    rule[i] = Some(self.expr()?);
+                }
+                Some(k @ ("overflow" | "underflow")) => {
+                    self.pos += 2;
+                    let v = self.ident("`keep`, `false` or `modulo`")?;
+                    if !["keep", "false", "modulo"].contains(&v.name.as_str()) {
+                        return Err(Diagnostic::error(
+                            v.span,
+                            format!("expected `keep`, `false` or `modulo`, found `{}`", v.name),
+                        ));
+                    }
+                    if k == "overflow" {
+                        over = v.name;
+                    } else {
+                        under = v.name;
+                    }
+                }
+                _ => {
+                    self.eat_kw("ini");
+                    init.push(self.expr()?);
+                }
+            }
+            self.expect_op(";")?;
+        }
+        let sp = at.join(self.prev());
+        let e = |k: ExprKind| Expr::new(k, sp);
+        let c = || e(ExprKind::Path(vec![Ident::new(n.name.clone(), sp)]));
+        let next = |x: Expr| e(ExprKind::Call(Ident::new("next", sp), vec![x]));
+        let int = |v: i64| e(ExprKind::Int(v));
+        let not = |x: Expr| e(ExprKind::Unary(UnOp::Not, Box::new(x)));
+        let f = || e(ExprKind::Bool(false));
+        let when = |x: &Option<Expr>| x.clone().map(next).unwrap_or_else(f);
+        let (inc, dec, reset) = (when(&rule[0]), when(&rule[1]), when(&rule[2]));
+        let up = bin(
+            BinOp::And,
+            bin(BinOp::And, inc.clone(), not(dec.clone())),
+            not(reset.clone()),
+        );
+        let down = bin(
+            BinOp::And,
+            bin(BinOp::And, dec.clone(), not(inc.clone())),
+            not(reset.clone()),
+        );
+        let stay = bin(
+            BinOp::And,
+            not(reset.clone()),
+            bin(BinOp::Iff, inc.clone(), dec.clone()),
+        );
+        let eq_next = |v: Expr| bin(BinOp::Eq, next(c()), v);
+        let label = |s: &str| Some(Ident::new(format!("{}.{s}", n.name), sp));
+        let mut out = Vec::new();
+        let clause = |l: &str, body: ClauseBody| Clause {
+            label: label(l),
+            body,
+            span: sp,
+        };
+        for (k, x) in init.into_iter().enumerate() {
+            out.push(clause(&format!("ini{}", k + 1), ClauseBody::Init(x)));
+        }
+        out.push(clause(
+            "reset",
+            ClauseBody::Always(bin(BinOp::Implies, reset, eq_next(int(lo)))),
+        ));
+        out.push(clause(
+            "stay",
+            ClauseBody::Always(bin(BinOp::Implies, stay, eq_next(c()))),
+        ));
+        let at_hi = bin(BinOp::Eq, c(), int(hi));
+        let at_lo = bin(BinOp::Eq, c(), int(lo));
+        // Counting up: `c + 1` below the top; at the top, the overflow rule.
+        out.push(clause(
+            "inc",
+            ClauseBody::Always(bin(
+                BinOp::Implies,
+                bin(BinOp::And, up.clone(), not(at_hi.clone())),
+                eq_next(bin(BinOp::Add, c(), int(1))),
+            )),
+        ));
+        let top = match over.as_str() {
+            "keep" => eq_next(int(hi)),
+            "modulo" => eq_next(int(lo)),
+            _ => f(),
+        };
+        out.push(clause(
+            "overflow",
+            ClauseBody::Always(bin(BinOp::Implies, bin(BinOp::And, up, at_hi), top)),
+        ));
+        out.push(clause(
+            "dec",
+            ClauseBody::Always(bin(
+                BinOp::Implies,
+                bin(BinOp::And, down.clone(), not(at_lo.clone())),
+                eq_next(bin(BinOp::Sub, c(), int(1))),
+            )),
+        ));
+        let bottom = match under.as_str() {
+            "keep" => eq_next(int(lo)),
+            "modulo" => eq_next(int(hi)),
+            _ => f(),
+        };
+        out.push(clause(
+            "underflow",
+            ClauseBody::Always(bin(BinOp::Implies, bin(BinOp::And, down, at_lo), bottom)),
+        ));
+        let ty = TypeExpr::Range(Box::new(int(lo)), Box::new(int(hi)), sp);
+        Ok((n, ty, out))
     }
 
     // ---- expressions --------------------------------------------------------------------
@@ -752,10 +898,57 @@ pub fn import(text: &str, name: &str) -> Result<File, Diagnostics> {
                         guarantee.push(c);
                     }
                 }
+                "monitor" => {
+                    // `monitor T name { (ini | G | alw | trans)? expr; .. }`: an aux variable
+                    // defined by its constraints, which are guarantees.
+                    p.pos += 1;
+                    let hint = match p.peek_at(1) {
+                        Some(T::Ident(s)) => s.clone(),
+                        _ => String::new(),
+                    };
+                    let ty = p.ty(&hint, &mut enums)?;
+                    let n = p.ident("the monitor's name")?;
+                    p.expect_op("{")?;
+                    let mut k = 0;
+                    while !p.eat_op("}") {
+                        let cat = p.here();
+                        let body = if p.eat_kw("ini") {
+                            ClauseBody::Init(p.expr()?)
+                        } else if p.eat_kw("G") || p.eat_kw("alw") || p.eat_kw("trans") {
+                            ClauseBody::Always(p.expr()?)
+                        } else if p.is_kw("GF") || p.is_kw("alwEv") {
+                            return Err(p.unsupported(p.here(), "liveness inside a `monitor` is"));
+                        } else {
+                            ClauseBody::Init(p.expr()?)
+                        };
+                        p.expect_op(";")?;
+                        k += 1;
+                        guarantee.push(Clause {
+                            label: Some(Ident::new(format!("{}.{k}", n.name), cat)),
+                            body,
+                            span: cat.join(p.prev()),
+                        });
+                    }
+                    vars[2].push(VarDecl {
+                        docs: Vec::new(),
+                        name: n,
+                        ty,
+                        init: None,
+                    });
+                }
+                "counter" => {
+                    p.pos += 1;
+                    let (n, ty, clauses) = p.counter()?;
+                    vars[2].push(VarDecl {
+                        docs: Vec::new(),
+                        name: n,
+                        ty,
+                        init: None,
+                    });
+                    guarantee.extend(clauses);
+                }
                 "import" => return Err(p.unsupported(at, "`import` is")),
                 "pattern" => return Err(p.unsupported(at, "`pattern` is")),
-                "monitor" => return Err(p.unsupported(at, "`monitor` is")),
-                "counter" => return Err(p.unsupported(at, "`counter` is")),
                 "weight" => return Err(p.unsupported(at, "`weight` is")),
                 "regexp" | "regtest" => return Err(p.unsupported(at, "`regexp` is")),
                 other => {

@@ -218,7 +218,7 @@ fn unsupported_constructs_are_spanned_errors_all_at_once() {
     let want = [
         "2:1: Spectra `import` is recognized but not supported yet",
         "3:12: Spectra arrays are recognized but not supported yet",
-        "5:1: Spectra `counter` is recognized but not supported yet",
+        "5:1: Spectra `pattern` is recognized but not supported yet",
         "6:9: Spectra multiplication, division and `mod` are recognized but not supported yet",
         "7:7: Spectra quantifiers (`forall`, `exists`) are recognized but not supported yet",
         "8:1: Spectra `weight` is recognized but not supported yet",
@@ -233,7 +233,7 @@ fn unsupported_constructs_are_spanned_errors_all_at_once() {
 import \"DwyerPatterns.spectra\";
 env boolean[3] a;
 sys Int(0..3) n;
-counter c(0..3) { inc: true; }
+pattern p(a) { alw a; }
 gar G n * 2 = 2;
 gar G forall i in Int(0..2). true;
 weight 3 n = 1;",
@@ -380,4 +380,65 @@ fn long_chains_stay_shallow() {
     let text = format!("spec L env boolean a; sys boolean x; gar G x -> {conj}; gar G x | {disj};");
     let spec = spectra(&text);
     assert_eq!(spec.vars.len(), 2);
+}
+
+#[test]
+fn counters_and_monitors_mean_their_documented_rules() {
+    // A counter of requests, reset by a grant, kept at its top; the system must grant before
+    // three requests pile up. Equivalent to the hand-written rules of docs/spectra.md.
+    same(
+        "spec K
+         env boolean req; sys boolean grant;
+         counter pending(0..3) { pending = 0; inc: req; reset: grant; overflow: keep; }
+         gar G pending < 3;
+         gar G next(grant) -> next(req);",
+        "machine K {
+            env { req: bool } sys { grant: bool }
+            aux { pending: 0..=3 }
+            guarantee {
+                init pending == 0;
+                always next(grant) -> next(pending) == 0;
+                always !next(grant) & !next(req) -> next(pending) == pending;
+                always next(req) & !next(grant) & pending != 3 -> next(pending) == pending + 1;
+                always next(req) & !next(grant) & pending == 3 -> next(pending) == 3;
+                always pending < 3;
+                always next(grant) -> next(req);
+            }
+        }",
+    );
+    // `overflow: false` forbids counting past the top; `modulo` wraps; `dec` and `underflow`.
+    same(
+        "spec W
+         env boolean up; env boolean down; sys boolean x;
+         counter c(0..2) { c = 1; inc: up; dec: down; overflow: modulo; underflow: false; }
+         gar G next(x) <-> next(c) = 0;",
+        "machine W {
+            env { up: bool, down: bool } sys { x: bool }
+            aux { c: 0..=2 }
+            guarantee {
+                init c == 1;
+                always next(up) <-> next(down) -> next(c) == c;
+                always next(up) & !next(down) & c != 2 -> next(c) == c + 1;
+                always next(up) & !next(down) & c == 2 -> next(c) == 0;
+                always next(down) & !next(up) & c != 0 -> next(c) == c - 1;
+                always !(next(down) & !next(up) & c == 0);
+                always next(x) <-> next(c) == 0;
+            }
+        }",
+    );
+    // A monitor: an aux variable defined by its constraints (guarantees).
+    same(
+        "spec M
+         env boolean a; sys boolean x;
+         monitor boolean seen { ini !seen; G next(seen) <-> seen | next(a); }
+         gar G next(x) <-> next(seen);",
+        "machine M {
+            env { a: bool } sys { x: bool } aux { seen: bool }
+            guarantee {
+                init !seen;
+                always next(seen) <-> seen | next(a);
+                always next(x) <-> next(seen);
+            }
+        }",
+    );
 }
