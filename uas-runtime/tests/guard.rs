@@ -184,36 +184,7 @@ fn lost_link_trips_the_failsafe_and_the_vehicle_returns() {
     let (stop, handle) = spawn_guard(guard, Duration::from_secs(60));
     // Fly through the guard: GUIDED, arm, take off to 10 m.
     let mut c = Client::connect(&gcs, 255, 190).unwrap();
-    assert!(c.wait(Duration::from_secs(10), |t| t
-        .gps
-        .is_some_and(|g| g.fix_type >= 3)));
-    assert_eq!(
-        c.set_mode(copter_mode::GUIDED),
-        Some(MavResult::MAV_RESULT_ACCEPTED)
-    );
-    let mut armed = false;
-    for _ in 0..30 {
-        let r = c.command(
-            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            Duration::from_secs(2),
-        );
-        if r == Some(MavResult::MAV_RESULT_ACCEPTED) {
-            armed = true;
-            break;
-        }
-        c.pump(Duration::from_millis(300));
-    }
-    assert!(armed);
-    let r = c.command(
-        MavCmd::MAV_CMD_NAV_TAKEOFF,
-        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 10.0],
-        Duration::from_secs(2),
-    );
-    assert_eq!(r, Some(MavResult::MAV_RESULT_ACCEPTED));
-    assert!(c.wait(Duration::from_secs(20), |t| t
-        .position
-        .is_some_and(|p| p.rel_alt_m > 9.0)));
+    take_off(&mut c);
     // The downlink goes silent: the vehicle still hears, but says nothing.
     let silent_at = Instant::now();
     v.set_mute(true);
@@ -260,12 +231,8 @@ fn lost_link_trips_the_failsafe_and_the_vehicle_returns() {
     assert!(r.alarms.is_empty());
 }
 
-#[test]
-fn guard_started_in_flight_breaks_the_initial_assumption() {
-    let cfg = config();
-    let v = sim(&cfg, 8.0);
-    // Fly the vehicle directly on its second port, without a guard.
-    let mut c = Client::connect(&v.endpoint(1).unwrap(), 255, 190).unwrap();
+/// Arms and takes off to 10 m through `c`.
+fn take_off(c: &mut Client) {
     assert!(c.wait(Duration::from_secs(10), |t| t
         .gps
         .is_some_and(|g| g.fix_type >= 3)));
@@ -273,28 +240,82 @@ fn guard_started_in_flight_breaks_the_initial_assumption() {
         c.set_mode(copter_mode::GUIDED),
         Some(MavResult::MAV_RESULT_ACCEPTED)
     );
-    let mut armed = false;
-    for _ in 0..30 {
+    let arm = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let armed = (0..30).any(|_| {
         let r = c.command(
             MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            arm,
             Duration::from_secs(2),
         );
-        if r == Some(MavResult::MAV_RESULT_ACCEPTED) {
-            armed = true;
-            break;
+        r == Some(MavResult::MAV_RESULT_ACCEPTED) || {
+            c.pump(Duration::from_millis(300));
+            false
         }
-        c.pump(Duration::from_millis(300));
-    }
+    });
     assert!(armed);
-    c.command(
-        MavCmd::MAV_CMD_NAV_TAKEOFF,
-        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 10.0],
-        Duration::from_secs(2),
-    );
+    let up = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 10.0];
+    let r = c.command(MavCmd::MAV_CMD_NAV_TAKEOFF, up, Duration::from_secs(2));
+    assert_eq!(r, Some(MavResult::MAV_RESULT_ACCEPTED));
     assert!(c.wait(Duration::from_secs(20), |t| t
         .position
-        .is_some_and(|p| p.rel_alt_m > 5.0)));
+        .is_some_and(|p| p.rel_alt_m > 9.0)));
+}
+
+#[test]
+fn lost_ground_station_trips_the_failsafe_when_configured() {
+    let cfg = config();
+    let v = sim(&cfg, 8.0);
+    let gcfg = GuardConfig {
+        gcs_heartbeat_timeout_s: Some(2.5),
+        ..cfg.guard.clone()
+    };
+    let guard = Guard::new(
+        gcfg,
+        Example1::runner(SafeAction::Rtl),
+        cfg.zone_map(),
+        &v.endpoint(0).unwrap(),
+        &[Endpoint::TcpIn("127.0.0.1:0".into())],
+    )
+    .unwrap();
+    let gcs = Endpoint::TcpOut(guard.gcs_addr(0).unwrap().to_string());
+    let (stop, handle) = spawn_guard(guard, Duration::from_secs(60));
+    let mut c = Client::connect(&gcs, 255, 190).unwrap();
+    take_off(&mut c);
+    assert_ne!(
+        v.state().mode,
+        copter_mode::RTL,
+        "no failsafe while the ground station is there"
+    );
+    // The ground station goes away.
+    drop(c);
+    let gone = Instant::now();
+    while gone.elapsed() < Duration::from_secs(10) && v.state().mode != copter_mode::RTL {
+        thread::sleep(Duration::from_millis(100));
+    }
+    assert_eq!(v.state().mode, copter_mode::RTL);
+    assert!(gone.elapsed() >= Duration::from_millis(1500));
+    stop.store(true, Ordering::Relaxed);
+    let r = handle.join().unwrap();
+    match r.failsafe.map(|f| f.reason) {
+        Some(FailsafeReason::LinkLost { link, silent_ms }) => {
+            assert_eq!(link, "ground station");
+            assert!(silent_ms > 2500, "{silent_ms}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(
+        r.mode_commands[0].result,
+        Some(MavResult::MAV_RESULT_ACCEPTED as u8)
+    );
+}
+
+#[test]
+fn guard_started_in_flight_breaks_the_initial_assumption() {
+    let cfg = config();
+    let v = sim(&cfg, 8.0);
+    // Fly the vehicle directly on its second port, without a guard.
+    let mut c = Client::connect(&v.endpoint(1).unwrap(), 255, 190).unwrap();
+    take_off(&mut c);
     // Now the guard starts, on the first port: the vehicle is armed at its first tick.
     let guard = Guard::new(
         cfg.guard.clone(),
