@@ -62,9 +62,23 @@ pub fn name_from_path(path: &Path) -> String {
 
 /// Parses and checks source text in the given format.
 pub fn check_source(text: &str, format: Format, name: &str) -> Result<Checked, Diagnostics> {
+    check_source_at(text, format, name, None)
+}
+
+/// [`check_source`] for text read from `path` (Spectra's `import` is relative to it).
+pub fn check_source_at(
+    text: &str,
+    format: Format,
+    name: &str,
+    path: Option<&Path>,
+) -> Result<Checked, Diagnostics> {
     match format {
         Format::Gr1 => check::check_str(text),
         Format::Slugs => check::check_file(&crate::slugs::import(text, name)?),
-        Format::Spectra => check::check_file(&crate::spectra::import(text, name)?),
+        Format::Spectra => check::check_file(&crate::spectra::import_from(
+            text,
+            name,
+            path.map(|p| p.parent().unwrap_or(Path::new("."))),
+        )?),
     }
 }

@@ -303,8 +303,8 @@ fn load_common(c: &Common) -> Result<Loaded, Failure> {
     let text = std::fs::read_to_string(&c.file)
         .map_err(|e| Failure(format!("{shown}: error: cannot read the file: {e}")))?;
     let name = load::name_from_path(&c.file);
-    let checked =
-        load::check_source(&text, format, &name).map_err(|d| Failure(d.render(&shown, &text)))?;
+    let checked = load::check_source_at(&text, format, &name, Some(&c.file))
+        .map_err(|d| Failure(d.render(&shown, &text)))?;
     if !c.quiet || c.json {
         for w in &checked.warnings {
             eprint!("{}", w.render(&shown, &text));

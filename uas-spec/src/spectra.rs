@@ -36,6 +36,7 @@
 
 use crate::ast::*;
 use crate::diag::{Diagnostic, Diagnostics, Span};
+use std::path::Path;
 
 #[derive(Clone, Debug, PartialEq)]
 enum T {
@@ -340,6 +341,58 @@ impl P {
             self.expect_op(",")?;
         }
         Ok(vs)
+    }
+
+    /// The rest of `pattern name(p, q) { var T x; (ini | alw | alwEv ..) e; .. }`.
+    fn pattern(&mut self) -> PResult<SPattern> {
+        let name = self.ident("the pattern's name")?;
+        self.expect_op("(")?;
+        let mut params = Vec::new();
+        if !self.eat_op(")") {
+            loop {
+                params.push(self.ident("a parameter name")?);
+                if self.eat_op(")") {
+                    break;
+                }
+                self.expect_op(",")?;
+            }
+        }
+        self.expect_op("{")?;
+        let mut locals = Vec::new();
+        let mut enums = Vec::new();
+        let mut clauses = Vec::new();
+        while !self.eat_op("}") {
+            if self.eat_kw("var") {
+                let hint = match self.peek_at(1) {
+                    Some(T::Ident(s)) => s.clone(),
+                    _ => String::new(),
+                };
+                let t = self.ty(&hint, &mut enums)?;
+                let n = self.ident("a variable name")?;
+                self.expect_op(";")?;
+                locals.push((n, t));
+                continue;
+            }
+            let kind = if self.eat_kw("ini") {
+                0
+            } else if self.eat_kw("alwEv") || self.eat_kw("GF") {
+                2
+            } else if self.eat_kw("alw") || self.eat_kw("G") || self.eat_kw("trans") {
+                1
+            } else {
+                0
+            };
+            let e = self.expr()?;
+            self.expect_op(";")?;
+            clauses.push((kind, e));
+        }
+        Ok(SPattern {
+            name,
+            params,
+            locals,
+            enums,
+            clauses,
+        })
     }
 
     /// The rest of `counter name(lo..hi) { .. }` after the keyword: the variable, its type
@@ -725,6 +778,58 @@ fn capitalize(s: &str) -> String {
 /// Reads Spectra text as one machine (named by the `spec` / `module` line, else `name`).
 /// All errors are collected; each item with an error is skipped up to its `;`.
 pub fn import(text: &str, name: &str) -> Result<File, Diagnostics> {
+    import_from(text, name, None)
+}
+
+/// [`import`] for text read from a file in `base` (the directory `import "..."` paths are
+/// relative to).
+pub fn import_from(text: &str, name: &str, base: Option<&Path>) -> Result<File, Diagnostics> {
+    let mut lib = Library::default();
+    let m = module(text, name, base, &mut lib, 0)?;
+    finish(m, lib)
+}
+
+/// What imported files contribute: patterns, predicates and defines, types.
+#[derive(Default)]
+struct Library {
+    patterns: Vec<SPattern>,
+    defines: Vec<Define>,
+    enums: Vec<EnumDecl>,
+}
+
+/// A Spectra `pattern`: boolean parameters, local variables, and constraints.
+#[derive(Clone)]
+struct SPattern {
+    name: Ident,
+    params: Vec<Ident>,
+    locals: Vec<(Ident, TypeExpr)>,
+    /// Local enum types (their names and variants are made fresh per instance).
+    enums: Vec<EnumDecl>,
+    /// `(kind, expr)`: 0 = ini, 1 = alw, 2 = alwEv.
+    clauses: Vec<(u8, Expr)>,
+}
+
+/// One parsed module before its pattern instances are expanded.
+struct Module {
+    name: Ident,
+    start: Span,
+    end: Span,
+    enums: Vec<EnumDecl>,
+    vars: [Vec<VarDecl>; 3],
+    defines: Vec<Define>,
+    assume: Vec<Clause>,
+    guarantee: Vec<Clause>,
+}
+
+const MAX_IMPORT_DEPTH: usize = 16;
+
+fn module(
+    text: &str,
+    name: &str,
+    base: Option<&Path>,
+    lib: &mut Library,
+    depth: usize,
+) -> Result<Module, Diagnostics> {
     let toks = lex(text).map_err(|d| Diagnostics(vec![d]))?;
     let end = toks.last().map_or(Span::at(1, 0, 1), |t| t.span);
     let mut p = P {
@@ -750,6 +855,7 @@ pub fn import(text: &str, name: &str) -> Result<File, Diagnostics> {
     let mut guarantee: Vec<Clause> = Vec::new();
     while p.peek().is_some() {
         let at = p.here();
+        let start_pos = p.pos;
         let r = (|| -> PResult<()> {
             let Some(T::Ident(kw)) = p.peek().cloned() else {
                 return Err(p.unexpected(
@@ -947,8 +1053,58 @@ pub fn import(text: &str, name: &str) -> Result<File, Diagnostics> {
                     });
                     guarantee.extend(clauses);
                 }
-                "import" => return Err(p.unsupported(at, "`import` is")),
-                "pattern" => return Err(p.unsupported(at, "`pattern` is")),
+                "import" => {
+                    p.pos += 1;
+                    let Some(T::Str(file)) = p.peek().cloned() else {
+                        return Err(p.unexpected("a file name in quotes"));
+                    };
+                    let fspan = p.here();
+                    p.pos += 1;
+                    p.expect_op(";")?;
+                    let Some(dir) = base else {
+                        return Err(Diagnostic::error(
+                            fspan,
+                            "`import` needs the importing file's directory; read the spec from a file",
+                        ));
+                    };
+                    if depth >= MAX_IMPORT_DEPTH {
+                        return Err(Diagnostic::error(
+                            fspan,
+                            format!("imports nest more than {MAX_IMPORT_DEPTH} deep (an import cycle?)"),
+                        ));
+                    }
+                    let path = dir.join(&file);
+                    let itext = std::fs::read_to_string(&path).map_err(|e| {
+                        Diagnostic::error(fspan, format!("cannot read `{file}`: {e}"))
+                    })?;
+                    let sub = module(&itext, "Imported", path.parent(), lib, depth + 1).map_err(|d| {
+                        let mut first = Diagnostic::error(
+                            fspan,
+                            format!("errors in the imported file `{file}`"),
+                        );
+                        for e in d.errors() {
+                            first = first.with_note(
+                                format!("{file}:{}:{}: {}", e.span.line, e.span.col + 1, e.message),
+                                None,
+                            );
+                        }
+                        first
+                    })?;
+                    // Patterns arrived through `lib`; types, predicates and defines too.
+                    lib.enums.extend(sub.enums);
+                    lib.defines.extend(sub.defines);
+                    if !sub.assume.is_empty() || !sub.guarantee.is_empty() {
+                        return Err(Diagnostic::error(
+                            fspan,
+                            format!("`{file}` has constraints of its own; an imported file may only hold patterns, predicates, defines and types"),
+                        ));
+                    }
+                }
+                "pattern" => {
+                    p.pos += 1;
+                    let pat = p.pattern()?;
+                    lib.patterns.push(pat);
+                }
                 "weight" => return Err(p.unsupported(at, "`weight` is")),
                 "regexp" | "regtest" => return Err(p.unsupported(at, "`regexp` is")),
                 other => {
@@ -962,17 +1118,153 @@ pub fn import(text: &str, name: &str) -> Result<File, Diagnostics> {
         })();
         if let Err(d) = r {
             errors.push(d);
-            if p.pos < p.toks.len() && p.here().line == at.line && p.here().col == at.col {
-                p.pos += 1;
+            // An item that failed after its `;` (an import that cannot be read) is over;
+            // otherwise skip the rest of it.
+            let finished = p.pos > start_pos && p.toks[p.pos - 1].t == T::Op(";");
+            if !finished {
+                if p.pos == start_pos {
+                    p.pos += 1;
+                }
+                p.skip_to_semi();
             }
-            p.skip_to_semi();
         }
     }
     if !errors.is_empty() {
         return Err(Diagnostics(errors));
     }
+    Ok(Module {
+        name: mname,
+        start,
+        end,
+        enums,
+        vars,
+        defines,
+        assume,
+        guarantee,
+    })
+}
+
+/// Expands the pattern instances (`gar name(args);`) and builds the machine.
+fn finish(mut m: Module, lib: Library) -> Result<File, Diagnostics> {
+    let mut errors = Vec::new();
+    let mut counter: std::collections::HashMap<String, usize> = Default::default();
+    for is_asm in [true, false] {
+        let clauses = std::mem::take(if is_asm {
+            &mut m.assume
+        } else {
+            &mut m.guarantee
+        });
+        let mut kept = Vec::new();
+        for c in clauses {
+            let call = match &c.body {
+                ClauseBody::Init(Expr {
+                    kind: ExprKind::Call(f, args),
+                    ..
+                }) => lib
+                    .patterns
+                    .iter()
+                    .find(|p| p.name.name == f.name)
+                    .map(|p| (p, f.clone(), args.clone())),
+                _ => None,
+            };
+            let Some((pat, f, args)) = call else {
+                kept.push(c);
+                continue;
+            };
+            if args.len() != pat.params.len() {
+                errors.push(Diagnostic::error(
+                    f.span,
+                    format!(
+                        "pattern `{}` takes {} arguments, {} given",
+                        pat.name.name,
+                        pat.params.len(),
+                        args.len()
+                    ),
+                ));
+                continue;
+            }
+            let k = counter.entry(pat.name.name.clone()).or_insert(0);
+            *k += 1;
+            let inst = match &c.label {
+                Some(l) => l.name.clone(),
+                None => format!("{}{}", pat.name.name, k),
+            };
+            let prefix = format!("__{inst}_");
+            let mut map: std::collections::HashMap<String, Expr> = Default::default();
+            for (param, arg) in pat.params.iter().zip(&args) {
+                map.insert(param.name.clone(), arg.clone());
+            }
+            let at = c.span;
+            let rename = |n: &str| {
+                Expr::new(
+                    ExprKind::Path(vec![Ident::new(format!("{prefix}{n}"), at)]),
+                    at,
+                )
+            };
+            for (n, _) in &pat.locals {
+                map.insert(n.name.clone(), rename(&n.name));
+            }
+            let mut types: std::collections::HashMap<String, String> = Default::default();
+            for e in &pat.enums {
+                for v in &e.variants {
+                    map.insert(v.name.clone(), rename(&v.name));
+                }
+                let tname = format!("{prefix}{}", e.name.name);
+                types.insert(e.name.name.clone(), tname.clone());
+                m.enums.push(EnumDecl {
+                    name: Ident::new(tname, at),
+                    variants: e
+                        .variants
+                        .iter()
+                        .map(|v| Ident::new(format!("{prefix}{}", v.name), at))
+                        .collect(),
+                    span: at,
+                });
+            }
+            for (n, t) in &pat.locals {
+                let ty = match t {
+                    TypeExpr::Named(tn) => match types.get(&tn.name) {
+                        Some(fresh) => TypeExpr::Named(Ident::new(fresh.clone(), at)),
+                        None => t.clone(),
+                    },
+                    other => other.clone(),
+                };
+                // A pattern used as an assumption keeps its state in the environment's
+                // hands (it is a deterministic observer of the assumption's signals).
+                m.vars[if is_asm { 0 } else { 2 }].push(VarDecl {
+                    docs: Vec::new(),
+                    name: Ident::new(format!("{prefix}{}", n.name), at),
+                    ty,
+                    init: None,
+                });
+            }
+            for (j, (kind, e)) in pat.clauses.iter().enumerate() {
+                let e = subst(e, &map, at);
+                let body = match kind {
+                    0 => ClauseBody::Init(e),
+                    1 => ClauseBody::Always(e),
+                    _ => ClauseBody::InfinitelyOften(e),
+                };
+                kept.push(Clause {
+                    label: Some(Ident::new(format!("{inst}.{}", j + 1), at)),
+                    body,
+                    span: at,
+                });
+            }
+        }
+        *(if is_asm {
+            &mut m.assume
+        } else {
+            &mut m.guarantee
+        }) = kept;
+    }
+    if !errors.is_empty() {
+        return Err(Diagnostics(errors));
+    }
+    let mut enums = lib.enums;
+    enums.extend(m.enums);
     let mut items: Vec<MachineItem> = enums.into_iter().map(MachineItem::Enum).collect();
-    for (k, vs) in vars.into_iter().enumerate() {
+    for (k, vs) in m.vars.into_iter().enumerate() {
         if vs.is_empty() {
             continue;
         }
@@ -983,9 +1275,11 @@ pub fn import(text: &str, name: &str) -> Result<File, Diagnostics> {
             span,
         }));
     }
+    let mut defines = lib.defines;
+    defines.extend(m.defines);
     items.extend(defines.into_iter().map(MachineItem::Define));
-    items.push(MachineItem::Assume(assume));
-    items.push(MachineItem::Guarantee(guarantee));
+    items.push(MachineItem::Assume(m.assume));
+    items.push(MachineItem::Guarantee(m.guarantee));
     Ok(File {
         consts: Vec::new(),
         machines: vec![Machine {
@@ -993,11 +1287,44 @@ pub fn import(text: &str, name: &str) -> Result<File, Diagnostics> {
             attrs: Vec::new(),
             public: false,
             kind: MachineKind::Machine,
-            name: mname,
+            name: m.name,
             items,
-            span: start.join(end),
+            span: m.start.join(m.end),
         }],
         patterns: Vec::new(),
         connections: Vec::new(),
     })
+}
+
+/// `e` with names replaced by `map` (pattern parameters and fresh locals), at `at`.
+fn subst(e: &Expr, map: &std::collections::HashMap<String, Expr>, at: Span) -> Expr {
+    let kind = match &e.kind {
+        ExprKind::Path(p) if p.len() == 1 => {
+            if let Some(r) = map.get(&p[0].name) {
+                return r.clone();
+            }
+            ExprKind::Path(p.clone())
+        }
+        ExprKind::Unary(op, a) => ExprKind::Unary(*op, Box::new(subst(a, map, at))),
+        ExprKind::Binary(op, a, b) => ExprKind::Binary(
+            *op,
+            Box::new(subst(a, map, at)),
+            Box::new(subst(b, map, at)),
+        ),
+        ExprKind::Call(f, args) => {
+            ExprKind::Call(f.clone(), args.iter().map(|a| subst(a, map, at)).collect())
+        }
+        ExprKind::In(a, vs) => ExprKind::In(
+            Box::new(subst(a, map, at)),
+            vs.iter().map(|v| subst(v, map, at)).collect(),
+        ),
+        ExprKind::Match(s, arms) => ExprKind::Match(
+            Box::new(subst(s, map, at)),
+            arms.iter()
+                .map(|(p, v)| (p.clone(), subst(v, map, at)))
+                .collect(),
+        ),
+        other => other.clone(),
+    };
+    Expr::new(kind, at)
 }

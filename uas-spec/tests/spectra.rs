@@ -216,9 +216,9 @@ fn errors(text: &str) -> Vec<String> {
 #[test]
 fn unsupported_constructs_are_spanned_errors_all_at_once() {
     let want = [
-        "2:1: Spectra `import` is recognized but not supported yet",
+        "2:8: `import` needs the importing file's directory; read the spec from a file",
         "3:12: Spectra arrays are recognized but not supported yet",
-        "5:1: Spectra `pattern` is recognized but not supported yet",
+        "5:26: Spectra array indexing is recognized but not supported yet",
         "6:9: Spectra multiplication, division and `mod` are recognized but not supported yet",
         "7:7: Spectra quantifiers (`forall`, `exists`) are recognized but not supported yet",
         "8:1: Spectra `weight` is recognized but not supported yet",
@@ -233,7 +233,7 @@ fn unsupported_constructs_are_spanned_errors_all_at_once() {
 import \"DwyerPatterns.spectra\";
 env boolean[3] a;
 sys Int(0..3) n;
-pattern p(a) { alw a; }
+predicate p(boolean a): a[0];
 gar G n * 2 = 2;
 gar G forall i in Int(0..2). true;
 weight 3 n = 1;",
@@ -441,4 +441,132 @@ fn counters_and_monitors_mean_their_documented_rules() {
             }
         }",
     );
+}
+
+const DWYER: &str = "module Dwyer
+pattern pRespondsToS(s, p) {
+  var { S0, S1} state;
+  ini state=S0;
+  alw ((state=S0 & ((!s) | (s & p)) & next(state=S0)) |
+  (state=S0 & (s & !p) & next(state=S1)) |
+  (state=S1 & (p) & next(state=S0)) |
+  (state=S1 & (!p) & next(state=S1)));
+  alwEv (state=S0);
+}
+";
+
+fn dir_with(files: &[(&str, &str)]) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "uas-spectra-{}-{}",
+        std::process::id(),
+        files.iter().map(|f| f.1.len()).sum::<usize>()
+    ));
+    std::fs::create_dir_all(&d).unwrap();
+    for (n, t) in files {
+        std::fs::write(d.join(n), t).unwrap();
+    }
+    d
+}
+
+fn load(dir: &std::path::Path, main: &str) -> Result<Spec, String> {
+    let text = std::fs::read_to_string(dir.join(main)).unwrap();
+    uas_spec::load::check_source_at(
+        &text,
+        uas_spec::load::Format::Spectra,
+        "S",
+        Some(&dir.join(main)),
+    )
+    .map(|mut c| c.specs.remove(0))
+    .map_err(|d| d.to_string())
+}
+
+#[test]
+fn imported_patterns_expand_like_their_hand_written_automata() {
+    let arbiter = "spec Arbiter
+import \"Dwyer.spectra\";
+env boolean r1; env boolean r2;
+sys boolean g1; sys boolean g2;
+gar mutex: G !(g1 & g2);
+gar resp1: pRespondsToS(r1, g1);
+gar resp2: pRespondsToS(r2, g2);
+asm pRespondsToS(g1, !r1);
+";
+    let d = dir_with(&[("Dwyer.spectra", DWYER), ("arbiter.spectra", arbiter)]);
+    let a = load(&d, "arbiter.spectra").unwrap();
+    // The same automata written out by hand.
+    let b = gr1("machine Arbiter {
+        enum R1 { S0, S1 } enum R2 { T0, T1 } enum A { U0, U1 }
+        env { r1: bool, r2: bool, asm_state: A }
+        sys { g1: bool, g2: bool }
+        aux { s1: R1, s2: R2 }
+        assume {
+            init asm_state == A::U0;
+            always asm_state == A::U0 & (!g1 | g1 & !r1) & next(asm_state) == A::U0
+                 | asm_state == A::U0 & (g1 & r1) & next(asm_state) == A::U1
+                 | asm_state == A::U1 & !r1 & next(asm_state) == A::U0
+                 | asm_state == A::U1 & r1 & next(asm_state) == A::U1;
+            infinitely_often asm_state == A::U0;
+        }
+        guarantee {
+            always !(g1 & g2);
+            init s1 == R1::S0;
+            always s1 == R1::S0 & (!r1 | r1 & g1) & next(s1) == R1::S0
+                 | s1 == R1::S0 & (r1 & !g1) & next(s1) == R1::S1
+                 | s1 == R1::S1 & g1 & next(s1) == R1::S0
+                 | s1 == R1::S1 & !g1 & next(s1) == R1::S1;
+            infinitely_often s1 == R1::S0;
+            init s2 == R2::T0;
+            always s2 == R2::T0 & (!r2 | r2 & g2) & next(s2) == R2::T0
+                 | s2 == R2::T0 & (r2 & !g2) & next(s2) == R2::T1
+                 | s2 == R2::T1 & g2 & next(s2) == R2::T0
+                 | s2 == R2::T1 & !g2 & next(s2) == R2::T1;
+            infinitely_often s2 == R2::T0;
+        }
+    }");
+    let (oa, ob) = (oracle::solve(&a).unwrap(), oracle::solve(&b).unwrap());
+    assert!(oa.realizable && ob.realizable);
+    assert_eq!(oa.winning, ob.winning);
+    // Clauses are named after the instance.
+    let labels: Vec<String> = a.clauses.iter().filter_map(|c| c.label.clone()).collect();
+    assert!(labels.contains(&"resp1.2".to_string()), "{labels:?}");
+
+    // Forbidding g2 makes resp2 impossible; the core names the instance's clauses.
+    let bad = arbiter.replace("gar mutex: G !(g1 & g2);", "gar never: G !g2;");
+    std::fs::write(d.join("bad.spectra"), bad).unwrap();
+    let spec = load(&d, "bad.spectra").unwrap();
+    let core = uas_spec::explain::unrealizable_core(&spec, &Default::default())
+        .unwrap()
+        .expect("unrealizable");
+    let names = core.core_labels(&spec);
+    assert!(names.contains(&"never".to_string()), "{names:?}");
+    assert!(names.iter().any(|n| n.starts_with("resp2.")), "{names:?}");
+    assert!(!names.iter().any(|n| n.starts_with("resp1.")), "{names:?}");
+}
+
+#[test]
+fn import_errors_are_reported_at_the_import() {
+    let d = dir_with(&[
+        ("broken.spectra", "module B\npattern p(a) { alw a & ; }\n"),
+        ("cycle_a.spectra", "module A\nimport \"cycle_b.spectra\";\n"),
+        ("cycle_b.spectra", "module B\nimport \"cycle_a.spectra\";\n"),
+        ("withgar.spectra", "module G\nsys boolean x;\ngar G x;\n"),
+        (
+            "main.spectra",
+            "spec M\nimport \"missing.spectra\";\nimport \"broken.spectra\";\nimport \"cycle_a.spectra\";\nimport \"withgar.spectra\";\nsys boolean y;\ngar G y;\n",
+        ),
+    ]);
+    let e = load(&d, "main.spectra").unwrap_err();
+    assert!(
+        e.contains("2:8: error: cannot read `missing.spectra`"),
+        "{e}"
+    );
+    assert!(
+        e.contains("3:8: error: errors in the imported file `broken.spectra`"),
+        "{e}"
+    );
+    assert!(
+        e.contains("4:8: error: errors in the imported file `cycle_a.spectra`"),
+        "{e}"
+    );
+    assert!(e.contains("has constraints of its own"), "{e}");
 }
