@@ -324,10 +324,23 @@ impl P {
         } else {
             TypeExpr::Named(self.ident("a type (`boolean`, `Int(a..b)`, `{A, B}` or a type name)")?)
         };
-        if self.is_op("[") {
-            return Err(self.unsupported(self.here(), "arrays are"));
-        }
         Ok(t)
+    }
+
+    /// `[n]` after a variable's type: the array's length, if any.
+    fn array_len(&mut self) -> PResult<Option<i64>> {
+        if !self.eat_op("[") {
+            return Ok(None);
+        }
+        let (n, sp) = self.int()?;
+        self.expect_op("]")?;
+        if !(1..=4096).contains(&n) {
+            return Err(Diagnostic::error(sp, "an array has 1 to 4096 elements"));
+        }
+        if self.is_op("[") {
+            return Err(self.unsupported(self.here(), "arrays of more than one dimension are"));
+        }
+        Ok(Some(n))
     }
 
     fn variants(&mut self) -> PResult<Vec<Ident>> {
@@ -718,19 +731,88 @@ impl P {
                     "true" | "TRUE" => return Ok(Expr::new(ExprKind::Bool(true), at)),
                     "false" | "FALSE" => return Ok(Expr::new(ExprKind::Bool(false), at)),
                     "forall" | "exists" => {
-                        return Err(self.unsupported(at, "quantifiers (`forall`, `exists`) are"))
+                        // `forall i in Int(a..b). e`: unrolled after parsing.
+                        let v = self.ident("the quantified variable")?;
+                        if !self.eat_kw("in") {
+                            return Err(self.unexpected("`in`"));
+                        }
+                        if !self.is_kw("Int") {
+                            return Err(self.unsupported(
+                                self.here(),
+                                "quantifiers over anything but `Int(a..b)` are",
+                            ));
+                        }
+                        self.pos += 1;
+                        self.expect_op("(")?;
+                        let (lo, ls) = self.int()?;
+                        self.expect_op("..")?;
+                        let (hi, hs) = self.int()?;
+                        self.expect_op(")")?;
+                        self.expect_op(".")?;
+                        let body = self.nested(|p| p.expr())?;
+                        let span = at.join(body.span);
+                        let f = if s == "forall" {
+                            "__forall"
+                        } else {
+                            "__exists"
+                        };
+                        return Ok(Expr::new(
+                            ExprKind::Call(
+                                Ident::new(f, at),
+                                vec![
+                                    Expr::new(ExprKind::Path(vec![v]), at),
+                                    Expr::new(ExprKind::Int(lo), ls),
+                                    Expr::new(ExprKind::Int(hi), hs),
+                                    body,
+                                ],
+                            ),
+                            span,
+                        ));
                     }
-                    "if" => return Err(self.unsupported(at, "`if .. then .. else` is")),
+                    "if" => {
+                        let c = self.expr()?;
+                        if !self.eat_kw("then") {
+                            return Err(self.unexpected("`then`"));
+                        }
+                        let a = self.expr()?;
+                        if !self.eat_kw("else") {
+                            return Err(self.unexpected("`else`"));
+                        }
+                        let b = self.nested(|p| p.expr())?;
+                        let span = at.join(b.span);
+                        return Ok(Expr::new(
+                            ExprKind::Call(Ident::new("ite", at), vec![c, a, b]),
+                            span,
+                        ));
+                    }
                     "regexp" => return Err(self.unsupported(at, "`regexp` is")),
                     _ => {}
                 }
-                if self.is_op("[") {
-                    return Err(self.unsupported(self.here(), "array indexing is"));
+                let me = Expr::new(ExprKind::Path(vec![Ident::new(s.clone(), at)]), at);
+                if self.eat_op("[") {
+                    let idx = self.expr()?;
+                    self.expect_op("]")?;
+                    if self.is_op("[") {
+                        return Err(
+                            self.unsupported(self.here(), "arrays of more than one dimension are")
+                        );
+                    }
+                    let span = at.join(self.prev());
+                    return Ok(Expr::new(
+                        ExprKind::Call(Ident::new("__index", at), vec![me, idx]),
+                        span,
+                    ));
                 }
-                if self.is_op(".") {
-                    return Err(
-                        self.unsupported(self.here(), "`.sum`, `.min`, `.max` and `.all` are")
-                    );
+                if self.eat_op(".") {
+                    let op = self.ident("`sum`, `min`, `max`, `all` or `any`")?;
+                    if !["sum", "min", "max", "all", "any"].contains(&op.name.as_str()) {
+                        return Err(self.unsupported(op.span, &format!("`.{}` is", op.name)));
+                    }
+                    let span = at.join(op.span);
+                    return Ok(Expr::new(
+                        ExprKind::Call(Ident::new(format!("__{}", op.name), op.span), vec![me]),
+                        span,
+                    ));
                 }
                 if self.eat_op("(") {
                     let mut args = Vec::new();
@@ -819,6 +901,8 @@ struct Module {
     defines: Vec<Define>,
     assume: Vec<Clause>,
     guarantee: Vec<Clause>,
+    /// Array variables and their lengths.
+    arrays: std::collections::HashMap<String, i64>,
 }
 
 const MAX_IMPORT_DEPTH: usize = 16;
@@ -853,6 +937,7 @@ fn module(
     let mut defines: Vec<Define> = Vec::new();
     let mut assume: Vec<Clause> = Vec::new();
     let mut guarantee: Vec<Clause> = Vec::new();
+    let mut arrays: std::collections::HashMap<String, i64> = Default::default();
     while p.peek().is_some() {
         let at = p.here();
         let start_pos = p.pos;
@@ -888,6 +973,7 @@ fn module(
                     };
                     let var_hint = n_peek.unwrap_or_default();
                     let ty = p.ty(&var_hint, &mut enums)?;
+                    let len = p.array_len()?;
                     let n = p.ident("a variable name")?;
                     let init = if p.eat_op("=") { Some(p.expr()?) } else { None };
                     p.expect_op(";")?;
@@ -896,12 +982,26 @@ fn module(
                         "sys" => 1,
                         _ => 2,
                     };
-                    vars[k].push(VarDecl {
-                        docs: Vec::new(),
-                        name: n,
-                        ty,
-                        init,
-                    });
+                    match len {
+                        None => vars[k].push(VarDecl {
+                            docs: Vec::new(),
+                            name: n,
+                            ty,
+                            init,
+                        }),
+                        Some(len) => {
+                            // `x[i]` is the variable `x_i`.
+                            for i in 0..len {
+                                vars[k].push(VarDecl {
+                                    docs: Vec::new(),
+                                    name: Ident::new(format!("{}_{i}", n.name), n.span),
+                                    ty: ty.clone(),
+                                    init: None,
+                                });
+                            }
+                            arrays.insert(n.name.clone(), len);
+                        }
+                    }
                 }
                 "define" => {
                     p.pos += 1;
@@ -1141,6 +1241,7 @@ fn module(
         defines,
         assume,
         guarantee,
+        arrays,
     })
 }
 
@@ -1258,6 +1359,24 @@ fn finish(mut m: Module, lib: Library) -> Result<File, Diagnostics> {
             &mut m.guarantee
         }) = kept;
     }
+    // Unroll quantifiers and resolve array indexing.
+    let env = std::collections::HashMap::new();
+    for c in m.assume.iter_mut().chain(m.guarantee.iter_mut()) {
+        let e = match &mut c.body {
+            ClauseBody::Init(e) | ClauseBody::Always(e) | ClauseBody::InfinitelyOften(e) => e,
+            _ => continue,
+        };
+        match unroll(e, &env, &m.arrays) {
+            Ok(x) => *e = x,
+            Err(d) => errors.push(d),
+        }
+    }
+    for d in m.defines.iter_mut() {
+        match unroll(&d.body, &env, &m.arrays) {
+            Ok(x) => d.body = x,
+            Err(e) => errors.push(e),
+        }
+    }
     if !errors.is_empty() {
         return Err(Diagnostics(errors));
     }
@@ -1294,6 +1413,162 @@ fn finish(mut m: Module, lib: Library) -> Result<File, Diagnostics> {
         patterns: Vec::new(),
         connections: Vec::new(),
     })
+}
+
+/// A constant integer expression's value, with quantified variables bound by `env`.
+fn const_value(e: &Expr, env: &std::collections::HashMap<String, i64>) -> Option<i64> {
+    match &e.kind {
+        ExprKind::Int(v) => Some(*v),
+        ExprKind::Path(p) if p.len() == 1 => env.get(&p[0].name).copied(),
+        ExprKind::Unary(UnOp::Neg, a) => const_value(a, env)?.checked_neg(),
+        ExprKind::Binary(BinOp::Add, a, b) => {
+            const_value(a, env)?.checked_add(const_value(b, env)?)
+        }
+        ExprKind::Binary(BinOp::Sub, a, b) => {
+            const_value(a, env)?.checked_sub(const_value(b, env)?)
+        }
+        _ => None,
+    }
+}
+
+/// Unrolls `forall`/`exists` over their ranges and turns `a[i]` (constant `i`), `a.sum`,
+/// `a.min`, `a.max`, `a.all` and `a.any` into expressions over the elements `a_0`, `a_1`, ..
+fn unroll(
+    e: &Expr,
+    env: &std::collections::HashMap<String, i64>,
+    arrays: &std::collections::HashMap<String, i64>,
+) -> Result<Expr, Diagnostic> {
+    let at = e.span;
+    let elem = |a: &Expr, i: i64| -> Result<Expr, Diagnostic> {
+        let ExprKind::Path(p) = &a.kind else {
+            return Err(Diagnostic::error(a.span, "only a variable can be indexed"));
+        };
+        let Some(&len) = arrays.get(&p[0].name) else {
+            return Err(Diagnostic::error(
+                a.span,
+                format!("`{}` is not an array", p[0].name),
+            ));
+        };
+        if i < 0 || i >= len {
+            return Err(Diagnostic::error(
+                at,
+                format!("index {i} is out of `{}`'s range 0..{}", p[0].name, len - 1),
+            ));
+        }
+        Ok(Expr::new(
+            ExprKind::Path(vec![Ident::new(format!("{}_{i}", p[0].name), a.span)]),
+            at,
+        ))
+    };
+    let kind = match &e.kind {
+        ExprKind::Call(f, args)
+            if (f.name == "__forall" || f.name == "__exists") && args.len() == 4 =>
+        {
+            let ExprKind::Path(v) = &args[0].kind else {
+                unreachable!("built by the parser")
+            };
+            let (lo, hi) = (const_value(&args[1], env), const_value(&args[2], env));
+            let (Some(lo), Some(hi)) = (lo, hi) else {
+                unreachable!("integer literals")
+            };
+            if hi < lo || hi - lo > 4096 {
+                return Err(Diagnostic::error(
+                    at,
+                    "a quantifier ranges over 1 to 4097 values",
+                ));
+            }
+            let mut terms = Vec::new();
+            for k in lo..=hi {
+                let mut inner = env.clone();
+                inner.insert(v[0].name.clone(), k);
+                terms.push(unroll(&args[3], &inner, arrays)?);
+            }
+            let op = if f.name == "__forall" {
+                BinOp::And
+            } else {
+                BinOp::Or
+            };
+            return Ok(balanced(op, terms));
+        }
+        ExprKind::Call(f, args) if f.name == "__index" && args.len() == 2 => {
+            let Some(i) = const_value(&args[1], env) else {
+                return Err(Diagnostic::error(
+                    args[1].span,
+                    "an array index must be a constant or a quantified variable (plus or minus a constant)",
+                ));
+            };
+            return elem(&args[0], i);
+        }
+        ExprKind::Call(f, args)
+            if ["__sum", "__min", "__max", "__all", "__any"].contains(&f.name.as_str())
+                && args.len() == 1 =>
+        {
+            let ExprKind::Path(p) = &args[0].kind else {
+                unreachable!("built by the parser")
+            };
+            let Some(&len) = arrays.get(&p[0].name) else {
+                return Err(Diagnostic::error(
+                    args[0].span,
+                    format!("`{}` is not an array", p[0].name),
+                ));
+            };
+            let items: Vec<Expr> = (0..len)
+                .map(|i| elem(&args[0], i))
+                .collect::<Result<_, _>>()?;
+            return Ok(match f.name.as_str() {
+                "__all" => balanced(BinOp::And, items),
+                "__any" => balanced(BinOp::Or, items),
+                "__sum" => balanced(BinOp::Add, items),
+                name => {
+                    // min / max, folded pairwise.
+                    let g = if name == "__min" { "min" } else { "max" };
+                    let mut it = items.into_iter();
+                    let first = it.next().expect("arrays have an element");
+                    it.fold(first, |acc, x| {
+                        Expr::new(ExprKind::Call(Ident::new(g, at), vec![acc, x]), at)
+                    })
+                }
+            });
+        }
+        ExprKind::Path(p) if p.len() == 1 && env.contains_key(&p[0].name) => {
+            ExprKind::Int(env[&p[0].name])
+        }
+        ExprKind::Path(p) if p.len() == 1 && arrays.contains_key(&p[0].name) => {
+            return Err(Diagnostic::error(
+                at,
+                format!(
+                    "the array `{}` needs an index (or `.all`, `.any`, `.sum`, ..)",
+                    p[0].name
+                ),
+            ))
+        }
+        ExprKind::Unary(op, a) => ExprKind::Unary(*op, Box::new(unroll(a, env, arrays)?)),
+        ExprKind::Binary(op, a, b) => ExprKind::Binary(
+            *op,
+            Box::new(unroll(a, env, arrays)?),
+            Box::new(unroll(b, env, arrays)?),
+        ),
+        ExprKind::Call(f, args) => ExprKind::Call(
+            f.clone(),
+            args.iter()
+                .map(|a| unroll(a, env, arrays))
+                .collect::<Result<_, _>>()?,
+        ),
+        ExprKind::In(a, vs) => ExprKind::In(
+            Box::new(unroll(a, env, arrays)?),
+            vs.iter()
+                .map(|v| unroll(v, env, arrays))
+                .collect::<Result<_, _>>()?,
+        ),
+        ExprKind::Match(sc, arms) => ExprKind::Match(
+            Box::new(unroll(sc, env, arrays)?),
+            arms.iter()
+                .map(|(p, v)| Ok((p.clone(), unroll(v, env, arrays)?)))
+                .collect::<Result<_, Diagnostic>>()?,
+        ),
+        other => other.clone(),
+    };
+    Ok(Expr::new(kind, at))
 }
 
 /// `e` with names replaced by `map` (pattern parameters and fresh locals), at `at`.

@@ -217,10 +217,10 @@ fn errors(text: &str) -> Vec<String> {
 fn unsupported_constructs_are_spanned_errors_all_at_once() {
     let want = [
         "2:8: `import` needs the importing file's directory; read the spec from a file",
-        "3:12: Spectra arrays are recognized but not supported yet",
-        "5:26: Spectra array indexing is recognized but not supported yet",
+        "3:15: Spectra arrays of more than one dimension are recognized but not supported yet",
+        "5:27: Spectra `.first` is recognized but not supported yet",
         "6:9: Spectra multiplication, division and `mod` are recognized but not supported yet",
-        "7:7: Spectra quantifiers (`forall`, `exists`) are recognized but not supported yet",
+        "7:19: Spectra quantifiers over anything but `Int(a..b)` are recognized but not supported yet",
         "8:1: Spectra `weight` is recognized but not supported yet",
     ];
     // The lexer stops at the first bad character (`$`), so that one comes alone.
@@ -231,11 +231,11 @@ fn unsupported_constructs_are_spanned_errors_all_at_once() {
     let es = errors(
         "spec E
 import \"DwyerPatterns.spectra\";
-env boolean[3] a;
+env boolean[3][2] a;
 sys Int(0..3) n;
-predicate p(boolean a): a[0];
+predicate p(boolean a): a.first;
 gar G n * 2 = 2;
-gar G forall i in Int(0..2). true;
+gar G forall x in n. true;
 weight 3 n = 1;",
     );
     for w in want {
@@ -569,4 +569,46 @@ fn import_errors_are_reported_at_the_import() {
         "{e}"
     );
     assert!(e.contains("has constraints of its own"), "{e}");
+}
+
+#[test]
+fn arrays_and_quantifiers_unroll_to_their_elements() {
+    same(
+        "spec Q
+         env boolean[3] req; sys boolean[3] grant; sys Int(0..3) busy;
+         gar G forall i in Int(0..2). next(grant[i]) -> next(req[i]);
+         gar G forall i in Int(0..1). !(grant[i] & grant[i + 1]);
+         gar G exists i in Int(0..2). grant[i] | busy = 0;
+         gar alw busy = if grant.any then 1 else 0;
+         gar GF req.all -> grant[2];",
+        "machine Q {
+            env { req_0: bool, req_1: bool, req_2: bool }
+            sys { grant_0: bool, grant_1: bool, grant_2: bool, busy: 0..=3 }
+            guarantee {
+                always (next(grant_0) -> next(req_0)) & (next(grant_1) -> next(req_1))
+                     & (next(grant_2) -> next(req_2));
+                always !(grant_0 & grant_1) & !(grant_1 & grant_2);
+                always grant_0 | grant_1 | grant_2 | busy == 0;
+                always busy == ite(grant_0 | grant_1 | grant_2, 1, 0);
+                infinitely_often req_0 & req_1 & req_2 -> grant_2;
+            }
+        }",
+    );
+    let es =
+        errors("spec Q\nsys boolean[2] g; env Int(0..1) k;\ngar G g[2];\ngar G g[k];\ngar G g;");
+    assert!(
+        es.iter()
+            .any(|e| e.contains("index 2 is out of `g`'s range 0..1")),
+        "{es:#?}"
+    );
+    assert!(
+        es.iter()
+            .any(|e| e.contains("an array index must be a constant")),
+        "{es:#?}"
+    );
+    assert!(
+        es.iter()
+            .any(|e| e.contains("the array `g` needs an index")),
+        "{es:#?}"
+    );
 }
