@@ -432,6 +432,27 @@ pub struct GuardReport {
     pub notes: Vec<Note>,
     /// The last telemetry.
     pub telemetry: Telemetry,
+    /// Missions downloaded after the vehicle's mission changed.
+    pub downloaded: Vec<DownloadedMission>,
+}
+
+/// A mission the guard downloaded from the vehicle after it changed (MISSION_CURRENT), with
+/// its items tested against the no-fly areas.
+#[derive(Clone, Debug, Serialize)]
+pub struct DownloadedMission {
+    /// The tick the download finished.
+    pub tick: u64,
+    /// The items, `(seq, MAV_CMD, lat, lon)`; item 0 is home.
+    pub items: Vec<(u16, u32, f64, f64)>,
+    /// The items (seq) whose position is in a no-fly area.
+    pub in_nofly: Vec<u16>,
+}
+
+struct Download {
+    count: Option<u16>,
+    items: Vec<(u16, u32, f64, f64)>,
+    last_request: Instant,
+    tries: u32,
 }
 
 struct Held {
@@ -473,6 +494,7 @@ pub struct Guard<B: Bindings> {
     last_heartbeat_sent: Option<Instant>,
     gcs_heartbeat: Option<Instant>,
     locked: bool,
+    download: Option<Download>,
 }
 
 impl<B: Bindings> fmt::Debug for Guard<B> {
@@ -539,6 +561,7 @@ impl<B: Bindings> Guard<B> {
             last_heartbeat_sent: None,
             gcs_heartbeat: None,
             locked: false,
+            download: None,
         })
     }
 
@@ -694,10 +717,37 @@ impl<B: Bindings> Guard<B> {
                 if let Some(t) = text {
                     self.note(NoteKind::Vehicle, t);
                 }
+                if matches!(e, TelemetryEvent::MissionChanged { .. }) {
+                    self.start_download(now);
+                }
                 self.events.push(e);
             }
-            if let MavMessage::COMMAND_ACK(a) = msg {
-                ours = self.on_ack(a);
+            match msg {
+                MavMessage::COMMAND_ACK(a) => ours = self.on_ack(a),
+                MavMessage::MISSION_COUNT(c)
+                    if self.addressed_to_us(c.target_system, c.target_component) =>
+                {
+                    ours = true;
+                    self.on_download_count(c.count, now);
+                }
+                MavMessage::MISSION_ITEM_INT(i)
+                    if self.addressed_to_us(i.target_system, i.target_component) =>
+                {
+                    ours = true;
+                    let item = (
+                        i.seq,
+                        i.command as u32,
+                        i.x as f64 * 1e-7,
+                        i.y as f64 * 1e-7,
+                    );
+                    self.on_download_item(item, now);
+                }
+                MavMessage::MISSION_ACK(a)
+                    if self.addressed_to_us(a.target_system, a.target_component) =>
+                {
+                    ours = true;
+                }
+                _ => {}
             }
         }
         if !self.config.observer && !ours {
@@ -705,6 +755,124 @@ impl<B: Bindings> Guard<B> {
                 l.send_raw(&frame.raw);
             }
         }
+    }
+
+    fn addressed_to_us(&self, system: u8, component: u8) -> bool {
+        system == self.config.system_id && component == self.config.component_id
+    }
+
+    /// A changed mission is downloaded again, to test its items against the no-fly areas
+    /// (replies addressed to the guard are not forwarded to the ground station).
+    fn start_download(&mut self, now: Instant) {
+        self.download = Some(Download {
+            count: None,
+            items: Vec::new(),
+            last_request: now,
+            tries: 0,
+        });
+        self.request_download();
+    }
+
+    fn request_download(&self) {
+        let Some(d) = &self.download else { return };
+        let (ts, tc) = (self.config.vehicle_system_id, 1);
+        let msg = match d.count {
+            None => MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
+                target_system: ts,
+                target_component: tc,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            }),
+            Some(_) => MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+                seq: d.items.len() as u16,
+                target_system: ts,
+                target_component: tc,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            }),
+        };
+        self.autopilot.send(&msg);
+    }
+
+    fn on_download_count(&mut self, count: u16, now: Instant) {
+        let Some(d) = &mut self.download else { return };
+        d.count = Some(count);
+        d.last_request = now;
+        d.tries = 0;
+        if count == 0 {
+            self.finish_download();
+        } else {
+            self.request_download();
+        }
+    }
+
+    fn on_download_item(&mut self, item: (u16, u32, f64, f64), now: Instant) {
+        let Some(d) = &mut self.download else { return };
+        let Some(count) = d.count else { return };
+        if item.0 as usize != d.items.len() {
+            return;
+        }
+        d.items.push(item);
+        d.last_request = now;
+        d.tries = 0;
+        if d.items.len() >= count as usize {
+            self.finish_download();
+        } else {
+            self.request_download();
+        }
+    }
+
+    fn finish_download(&mut self) {
+        let Some(d) = self.download.take() else {
+            return;
+        };
+        self.autopilot
+            .send(&MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+                target_system: self.config.vehicle_system_id,
+                target_component: 1,
+                mavtype: MavMissionResult::MAV_MISSION_ACCEPTED,
+                ..Default::default()
+            }));
+        let in_nofly: Vec<u16> = d
+            .items
+            .iter()
+            .filter(|(seq, _, lat, lon)| {
+                *seq > 0 && (*lat != 0.0 || *lon != 0.0) && self.zones.in_nofly(*lat, *lon)
+            })
+            .map(|i| i.0)
+            .collect();
+        let text = format!(
+            "downloaded the changed mission: {} items, {}",
+            d.items.len(),
+            if in_nofly.is_empty() {
+                "none in a no-fly area".to_string()
+            } else {
+                format!("items {in_nofly:?} in a no-fly area")
+            }
+        );
+        self.note(NoteKind::Vehicle, text);
+        self.report.downloaded.push(DownloadedMission {
+            tick: self.tick,
+            items: d.items,
+            in_nofly,
+        });
+    }
+
+    /// Re-requests a stalled download, five times at most.
+    fn download_timeout(&mut self, now: Instant) {
+        let Some(d) = &mut self.download else { return };
+        if now.duration_since(d.last_request) < Duration::from_secs(1) {
+            return;
+        }
+        d.tries += 1;
+        d.last_request = now;
+        if d.tries > 5 {
+            self.download = None;
+            self.note(
+                NoteKind::Error,
+                "mission download abandoned: no answer".to_string(),
+            );
+            return;
+        }
+        self.request_download();
     }
 
     /// Handles an ack; returns whether it answers a command of ours.
@@ -775,6 +943,7 @@ impl<B: Bindings> Guard<B> {
     fn do_tick(&mut self, now: Instant) {
         self.housekeeping(now);
         self.check_links(now);
+        self.download_timeout(now);
         // The machines start with the vehicle's first heartbeat: their initial assumptions are
         // about the vehicle's state, which is unknown before. Commands wait for it too.
         if self.telemetry.heartbeats == 0 {

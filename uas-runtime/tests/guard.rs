@@ -161,6 +161,13 @@ fn secure_patrol_in_observer_mode_answers_with_rtl() {
     assert!(r.mode_commands.iter().any(|m| m.mode == copter_mode::RTL));
     // An observer forwards and drops nothing.
     assert!(r.dropped.is_empty() && r.forwarded.is_empty());
+    // It downloaded the replaced mission and found the attacker's first waypoint in the
+    // no-fly area (the patrol, downloaded first, has none there).
+    assert!(r.downloaded.len() >= 2, "{:?}", r.downloaded);
+    assert!(r.downloaded[0].in_nofly.is_empty(), "{:?}", r.downloaded[0]);
+    let replaced = r.downloaded.last().unwrap();
+    assert_eq!(replaced.items.len(), 3);
+    assert_eq!(replaced.in_nofly, vec![1]);
     assert!(out.ended_home);
 }
 

@@ -318,7 +318,21 @@ pub fn run(opts: Options, lines: Sender<Line>) -> Result<Outcome, String> {
         if r != Some(MavMissionResult::MAV_MISSION_ACCEPTED) {
             return false;
         }
-        let r = c.set_mode(copter_mode::GUIDED);
+        // Position modes need a 3D fix, as on ArduCopter.
+        if !c.wait(Duration::from_secs(60), |t| {
+            t.gps.is_some_and(|g| g.fix_type >= 3)
+        }) {
+            say("no GPS fix".into());
+            return false;
+        }
+        let ok = Some(MavResult::MAV_RESULT_ACCEPTED);
+        let mut r = None;
+        for _ in 0..5 {
+            r = c.set_mode(copter_mode::GUIDED);
+            if r == ok {
+                break;
+            }
+        }
         say(format!("GUIDED: {r:?}"));
         // Arming is refused until the GPS has a fix.
         let mut armed = false;
@@ -344,11 +358,17 @@ pub fn run(opts: Options, lines: Sender<Line>) -> Result<Outcome, String> {
         if !armed {
             return false;
         }
-        let r = c.command(
-            MavCmd::MAV_CMD_NAV_TAKEOFF,
-            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, alt],
-            Duration::from_secs(2),
-        );
+        let mut r = None;
+        for _ in 0..5 {
+            r = c.command(
+                MavCmd::MAV_CMD_NAV_TAKEOFF,
+                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, alt],
+                Duration::from_secs(2),
+            );
+            if r == ok {
+                break;
+            }
+        }
         say(format!("TAKEOFF {alt} m: {r:?}"));
         if !c.wait(Duration::from_secs(60), |t| {
             t.position.is_some_and(|p| p.rel_alt_m > alt as f64 - 1.0)
@@ -356,7 +376,13 @@ pub fn run(opts: Options, lines: Sender<Line>) -> Result<Outcome, String> {
             say("did not reach the take-off altitude".into());
             return false;
         }
-        let r = c.set_mode(copter_mode::AUTO);
+        let mut r = None;
+        for _ in 0..5 {
+            r = c.set_mode(copter_mode::AUTO);
+            if r == ok {
+                break;
+            }
+        }
         say(format!("AUTO: {r:?}"));
         // Stay connected (heartbeats) until the end.
         while !st3.load(Ordering::Relaxed) {

@@ -118,7 +118,10 @@ alt = plan["alt"]
 r = upload(plan["patrol"], alt, True)
 checks["patrol_uploaded"] = r == M.MAV_MISSION_ACCEPTED
 note("patrol upload: %s" % r)
-checks["guided"] = command(M.MAV_CMD_DO_SET_MODE, [1, GUIDED, 0, 0, 0, 0, 0]) == M.MAV_RESULT_ACCEPTED
+# Position modes need a 3D fix, as on ArduCopter.
+pump(lambda m: m.get_type() == "GPS_RAW_INT" and m.fix_type >= 3, 30)
+checks["guided"] = any(command(M.MAV_CMD_DO_SET_MODE, [1, GUIDED, 0, 0, 0, 0, 0]) == M.MAV_RESULT_ACCEPTED
+                       for _ in range(3))
 armed = False
 for _ in range(40):
     if command(M.MAV_CMD_COMPONENT_ARM_DISARM, [1, 0, 0, 0, 0, 0, 0]) == M.MAV_RESULT_ACCEPTED:
