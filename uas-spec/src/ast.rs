@@ -341,6 +341,10 @@ pub enum BinOp {
     Add,
     /// `-`.
     Sub,
+    /// `*`.
+    Mul,
+    /// `%` (Spectra's `mod`): remainder by a positive constant.
+    Mod,
 }
 
 impl BinOp {
@@ -360,6 +364,8 @@ impl BinOp {
             BinOp::Ge => ">=",
             BinOp::Add => "+",
             BinOp::Sub => "-",
+            BinOp::Mul => "*",
+            BinOp::Mod => "%",
         }
     }
 }

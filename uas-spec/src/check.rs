@@ -348,14 +348,22 @@ fn eval_const(
             let a = int(eval_const(a, env, diags), a.span, diags)?;
             Some(ConstVal::Int(a.checked_neg()?))
         }
-        ExprKind::Binary(op @ (BinOp::Add | BinOp::Sub), a, b) => {
+        ExprKind::Binary(op @ (BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Mod), a, b) => {
             let x = int(eval_const(a, env, diags), a.span, diags);
             let y = int(eval_const(b, env, diags), b.span, diags);
             let (x, y) = (x?, y?);
-            let r = if *op == BinOp::Add {
-                x.checked_add(y)
-            } else {
-                x.checked_sub(y)
+            if *op == BinOp::Mod && y <= 0 {
+                diags.push(Diagnostic::error(
+                    b.span,
+                    "the divisor of `%` must be a positive constant",
+                ));
+                return None;
+            }
+            let r = match op {
+                BinOp::Add => x.checked_add(y),
+                BinOp::Sub => x.checked_sub(y),
+                BinOp::Mul => x.checked_mul(y),
+                _ => x.checked_rem_euclid(y),
             };
             match r {
                 Some(r) => Some(ConstVal::Int(r)),
@@ -477,7 +485,9 @@ fn measure(e: &Expr, max_depth: usize) -> Option<usize> {
             | Expr::Xor(a, b)
             | Expr::Cmp(_, a, b)
             | Expr::Add(a, b)
-            | Expr::Sub(a, b) => measure(a, d)? + measure(b, d)?,
+            | Expr::Sub(a, b)
+            | Expr::Mul(a, b) => measure(a, d)? + measure(b, d)?,
+            Expr::Mod(a, _) => measure(a, d)? + 1,
             Expr::Ite(c, a, b) => measure(c, d)? + measure(a, d)? + measure(b, d)?,
         },
     )
@@ -1418,6 +1428,26 @@ impl<'a> Checker<'a> {
                             Expr::Sub(Box::new(x), Box::new(y))
                         };
                         Some((r, Ty::Int))
+                    }
+                    BinOp::Mul | BinOp::Mod => {
+                        if tx != Ty::Int || ty != Ty::Int {
+                            let (an, bn) = (self.ty_name(tx), self.ty_name(ty));
+                            self.err(
+                                e.span,
+                                format!("`{}` needs integers, found {an} and {bn}", op.symbol()),
+                            );
+                            return None;
+                        }
+                        if *op == BinOp::Mul {
+                            return Some((Expr::Mul(Box::new(x), Box::new(y)), Ty::Int));
+                        }
+                        match y {
+                            Expr::Int(k) if k > 0 => Some((Expr::Mod(Box::new(x), k), Ty::Int)),
+                            _ => {
+                                self.err(b.span, "the divisor of `%` must be a positive constant");
+                                None
+                            }
+                        }
                     }
                 }
             }

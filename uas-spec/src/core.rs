@@ -202,6 +202,10 @@ pub enum Expr {
     Add(Box<Expr>, Box<Expr>),
     /// Integer subtraction; integer-valued.
     Sub(Box<Expr>, Box<Expr>),
+    /// Integer multiplication; integer-valued.
+    Mul(Box<Expr>, Box<Expr>),
+    /// `a % k`: the non-negative remainder (Euclidean) by a positive constant `k`.
+    Mod(Box<Expr>, i64),
     /// `ite(c, a, b)`: typed as `a` and `b`.
     Ite(Box<Expr>, Box<Expr>, Box<Expr>),
 }
@@ -229,6 +233,8 @@ impl Expr {
             Expr::Cmp(op, a, b) => op.apply(a.eval(cur, nxt), b.eval(cur, nxt)) as i64,
             Expr::Add(a, b) => a.eval(cur, nxt) + b.eval(cur, nxt),
             Expr::Sub(a, b) => a.eval(cur, nxt) - b.eval(cur, nxt),
+            Expr::Mul(a, b) => a.eval(cur, nxt) * b.eval(cur, nxt),
+            Expr::Mod(a, k) => a.eval(cur, nxt).rem_euclid(*k),
             Expr::Ite(c, a, b) => {
                 if c.eval(cur, nxt) != 0 {
                     a.eval(cur, nxt)
@@ -266,6 +272,8 @@ impl Expr {
             Expr::Cmp(op, x, y) => op.apply(x.try_eval(cur, nxt)?, y.try_eval(cur, nxt)?) as i64,
             Expr::Add(x, y) => x.try_eval(cur, nxt)?.checked_add(y.try_eval(cur, nxt)?)?,
             Expr::Sub(x, y) => x.try_eval(cur, nxt)?.checked_sub(y.try_eval(cur, nxt)?)?,
+            Expr::Mul(x, y) => x.try_eval(cur, nxt)?.checked_mul(y.try_eval(cur, nxt)?)?,
+            Expr::Mod(x, k) => x.try_eval(cur, nxt)?.checked_rem_euclid(*k)?,
             Expr::Ite(c, x, y) => {
                 if b(c)? {
                     x.try_eval(cur, nxt)?
@@ -293,10 +301,12 @@ impl Expr {
             | Expr::Xor(a, b)
             | Expr::Cmp(_, a, b)
             | Expr::Add(a, b)
-            | Expr::Sub(a, b) => {
+            | Expr::Sub(a, b)
+            | Expr::Mul(a, b) => {
                 a.visit_vars(f);
                 b.visit_vars(f);
             }
+            Expr::Mod(a, _) => a.visit_vars(f),
             Expr::Ite(c, a, b) => {
                 c.visit_vars(f);
                 a.visit_vars(f);
@@ -333,6 +343,8 @@ impl Expr {
             Expr::Cmp(op, a, b) => Expr::Cmp(*op, bx(a), bx(b)),
             Expr::Add(a, b) => Expr::Add(bx(a), bx(b)),
             Expr::Sub(a, b) => Expr::Sub(bx(a), bx(b)),
+            Expr::Mul(a, b) => Expr::Mul(bx(a), bx(b)),
+            Expr::Mod(a, k) => Expr::Mod(bx(a), *k),
             Expr::Ite(c, a, b) => Expr::Ite(bx(c), bx(a), bx(b)),
         }
     }

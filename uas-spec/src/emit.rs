@@ -1145,7 +1145,7 @@ impl ExprGen<'_> {
             | Expr::Iff(..)
             | Expr::Xor(..)
             | Expr::Cmp(..) => true,
-            Expr::Int(_) | Expr::Add(..) | Expr::Sub(..) => false,
+            Expr::Int(_) | Expr::Add(..) | Expr::Sub(..) | Expr::Mul(..) | Expr::Mod(..) => false,
             Expr::Var { var, .. } => self.vars.get(*var).is_some_and(|v| v.1),
             Expr::Ite(_, a, _) => self.is_bool(a),
         }
@@ -1227,6 +1227,15 @@ impl ExprGen<'_> {
             Expr::Sub(a, b) => {
                 let (a, b) = (self.int(a), self.int(b));
                 quote!((#a).wrapping_sub(#b))
+            }
+            Expr::Mul(a, b) => {
+                let (a, b) = (self.int(a), self.int(b));
+                quote!((#a).wrapping_mul(#b))
+            }
+            Expr::Mod(a, k) => {
+                let a = self.int(a);
+                let k = Literal::i64_suffixed(*k);
+                quote!((#a).rem_euclid(#k))
             }
             Expr::Ite(c, a, b) => {
                 let (c, a, b) = (self.boolean(c), self.int(a), self.int(b));

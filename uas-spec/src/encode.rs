@@ -362,8 +362,19 @@ impl Encoder<'_> {
                 }
                 Val::Bool(r)
             }
-            Expr::Add(a, b) | Expr::Sub(a, b) => {
+            Expr::Mod(a, k) => {
+                let x = self.int(a, ctx)?;
+                let mut out: std::collections::BTreeMap<i64, Bdd> = Default::default();
+                for (vx, cx) in &x {
+                    let v = vx.rem_euclid(*k);
+                    let slot = out.entry(v).or_insert_with(|| self.vars.mk_false());
+                    *slot = slot.or(cx);
+                }
+                Val::Int(out.into_iter().collect())
+            }
+            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) => {
                 let add = matches!(e, Expr::Add(..));
+                let mul = matches!(e, Expr::Mul(..));
                 let (x, y) = (self.int(a, ctx)?, self.int(b, ctx)?);
                 if x.len().saturating_mul(y.len()) > MAX_INT_CASES * 16 {
                     return Err(EncodeError::IntegerTooLarge(ctx.to_string()));
@@ -377,6 +388,8 @@ impl Encoder<'_> {
                         }
                         let v = if add {
                             vx.checked_add(*vy)
+                        } else if mul {
+                            vx.checked_mul(*vy)
                         } else {
                             vx.checked_sub(*vy)
                         };

@@ -34,7 +34,8 @@
 //! xor         := and ("^" and)*
 //! and         := cmp (("&" | "&&") cmp)*
 //! cmp         := sum (("==" | "!=" | "<" | "<=" | ">" | ">=") sum)? | sum "in" "{" expr,* "}"
-//! sum         := unary (("+" | "-") unary)*
+//! sum         := product (("+" | "-") product)*
+//! product     := unary (("*" | "%") unary)*                  -- `%` by a positive constant
 //! unary       := ("!" | "~") unary | "-" unary | primary
 //! primary     := "true" | "false" | "TRUE" | "FALSE" | INT | path | "(" expr ")"
 //!              | IDENT "(" expr,* ")"       -- next, ite, min, max, prev, once, historically,
@@ -1108,7 +1109,7 @@ impl<'a> Parser<'a> {
     }
 
     fn sum(&mut self) -> PResult<Expr> {
-        let mut lhs = self.unary()?;
+        let mut lhs = self.product()?;
         let mut terms = 1;
         loop {
             terms += 1;
@@ -1125,6 +1126,32 @@ impl<'a> Parser<'a> {
             } else {
                 break;
             };
+            self.bump();
+            let rhs = self.product()?;
+            lhs = bin(op, lhs, rhs);
+        }
+        Ok(lhs)
+    }
+
+    /// `unary (("*" | "%") unary)*`, left-associative.
+    fn product(&mut self) -> PResult<Expr> {
+        let mut lhs = self.unary()?;
+        let mut terms = 1;
+        loop {
+            let op = if self.is_op("*") {
+                BinOp::Mul
+            } else if self.is_op("%") {
+                BinOp::Mod
+            } else {
+                break;
+            };
+            terms += 1;
+            if terms > MAX_DEPTH {
+                return Err(Diagnostic::error(
+                    self.here(),
+                    format!("product too long (more than {MAX_DEPTH} factors)"),
+                ));
+            }
             self.bump();
             let rhs = self.unary()?;
             lhs = bin(op, lhs, rhs);

@@ -368,8 +368,9 @@ const XOR: u8 = 3;
 const AND: u8 = 4;
 const CMP: u8 = 5;
 const SUM: u8 = 6;
-const UNARY: u8 = 7;
-const ATOM: u8 = 8;
+const PRODUCT: u8 = 7;
+const UNARY: u8 = 8;
+const ATOM: u8 = 9;
 
 struct Printer<'a> {
     spec: &'a Spec,
@@ -470,7 +471,7 @@ impl Printer<'_> {
                 format!(
                     "{} + {}",
                     self.typed(a, SUM, ctx),
-                    self.typed(b, UNARY, ctx)
+                    self.typed(b, PRODUCT, ctx)
                 ),
                 SUM,
             ),
@@ -478,10 +479,19 @@ impl Printer<'_> {
                 format!(
                     "{} - {}",
                     self.typed(a, SUM, ctx),
-                    self.typed(b, UNARY, ctx)
+                    self.typed(b, PRODUCT, ctx)
                 ),
                 SUM,
             ),
+            Expr::Mul(a, b) => (
+                format!(
+                    "{} * {}",
+                    self.typed(a, PRODUCT, ctx),
+                    self.typed(b, UNARY, ctx)
+                ),
+                PRODUCT,
+            ),
+            Expr::Mod(a, k) => (format!("{} % {k}", self.typed(a, PRODUCT, ctx)), PRODUCT),
             Expr::Ite(c, a, b) => {
                 let ctx = ctx.or_else(|| self.enum_of(a)).or_else(|| self.enum_of(b));
                 (

@@ -761,6 +761,7 @@ fn prec(op: BinOp) -> u8 {
         BinOp::And => 5,
         BinOp::Eq | BinOp::Ne | BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge => 8,
         BinOp::Add | BinOp::Sub => 9,
+        BinOp::Mul | BinOp::Mod => 10,
     }
 }
 const PREFIX_PREC: u8 = 7;
@@ -1260,7 +1261,7 @@ pub fn export(spec: &Spec) -> String {
                 (None, true) => out.push_str("# (generated)\n"),
                 (None, false) => {}
             }
-            let e = lower(&c.expr);
+            let e = lower(&linearize(&c.expr, spec));
             let _ = writeln!(out, "{}", ex.bool_expr(&e, true));
         }
         out.push('\n');
@@ -1323,6 +1324,119 @@ fn slugs_names(spec: &Spec) -> Vec<String> {
         .collect()
 }
 
+/// structuredslugs has no `*` or `%`: a comparison that multiplies or takes a remainder of a
+/// variable is split over that variable's values (`(v = 0 & cmp[v:=0]) | (v = 1 & ..) ..`),
+/// until only constants are multiplied, which are folded.
+fn linearize(e: &core::Expr, spec: &Spec) -> core::Expr {
+    use core::Expr as E;
+    fn nonlinear_var(e: &E, under: bool) -> Option<(usize, bool)> {
+        match e {
+            E::Var { var, next } if under => Some((*var, *next)),
+            E::Mul(a, b) => nonlinear_var(a, true).or_else(|| nonlinear_var(b, true)),
+            E::Mod(a, _) => nonlinear_var(a, true),
+            E::Add(a, b) | E::Sub(a, b) | E::Cmp(_, a, b) => {
+                nonlinear_var(a, under).or_else(|| nonlinear_var(b, under))
+            }
+            E::Ite(c, a, b) => nonlinear_var(c, under)
+                .or_else(|| nonlinear_var(a, under))
+                .or_else(|| nonlinear_var(b, under)),
+            _ => None,
+        }
+    }
+    fn fold(e: &E) -> E {
+        match e {
+            E::Mul(a, b) => match (fold(a), fold(b)) {
+                (E::Int(x), E::Int(y)) => E::Int(x.wrapping_mul(y)),
+                (x, y) => E::Mul(Box::new(x), Box::new(y)),
+            },
+            E::Mod(a, k) => match fold(a) {
+                E::Int(x) => E::Int(x.rem_euclid(*k)),
+                x => E::Mod(Box::new(x), *k),
+            },
+            E::Add(a, b) => E::Add(Box::new(fold(a)), Box::new(fold(b))),
+            E::Sub(a, b) => E::Sub(Box::new(fold(a)), Box::new(fold(b))),
+            E::Cmp(op, a, b) => E::Cmp(*op, Box::new(fold(a)), Box::new(fold(b))),
+            E::Ite(c, a, b) => E::Ite(Box::new(fold(c)), Box::new(fold(a)), Box::new(fold(b))),
+            other => other.clone(),
+        }
+    }
+    let bx = |e: &E| Box::new(linearize(e, spec));
+    match e {
+        E::Not(a) => E::Not(bx(a)),
+        E::And(es) => E::And(es.iter().map(|x| linearize(x, spec)).collect()),
+        E::Or(es) => E::Or(es.iter().map(|x| linearize(x, spec)).collect()),
+        E::Implies(a, b) => E::Implies(bx(a), bx(b)),
+        E::Iff(a, b) => E::Iff(bx(a), bx(b)),
+        E::Xor(a, b) => E::Xor(bx(a), bx(b)),
+        E::Ite(c, a, b) => E::Ite(bx(c), bx(a), bx(b)),
+        E::Cmp(..) => match nonlinear_var(e, false) {
+            None => decide(&fold(e), spec),
+            Some((v, next)) => {
+                let alts = spec
+                    .domain_values(&spec.vars[v].domain)
+                    .map(|val| {
+                        let fixed = e.map_vars(&|w, n| {
+                            if w == v && n == next {
+                                E::Int(val)
+                            } else {
+                                E::Var { var: w, next: n }
+                            }
+                        });
+                        E::And(vec![
+                            E::Cmp(
+                                core::CmpOp::Eq,
+                                Box::new(E::Var { var: v, next }),
+                                Box::new(E::Int(val)),
+                            ),
+                            linearize(&fold(&fixed), spec),
+                        ])
+                    })
+                    .collect();
+                E::Or(alts)
+            }
+        },
+        other => other.clone(),
+    }
+}
+
+/// A comparison over at most one variable that has the same value for every value of that
+/// variable, as a constant (a case of a split can compare with a value outside the
+/// variable's range, which slugs could not even write down).
+fn decide(e: &core::Expr, spec: &Spec) -> core::Expr {
+    let mut vars: Vec<(usize, bool)> = Vec::new();
+    e.visit_vars(&mut |v, n| {
+        if !vars.contains(&(v, n)) {
+            vars.push((v, n))
+        }
+    });
+    let n = spec.vars.len();
+    let eval = |assign: Option<(usize, bool, i64)>| {
+        let (mut cur, mut nxt) = (vec![0i64; n], vec![0i64; n]);
+        if let Some((v, next, val)) = assign {
+            if next {
+                nxt[v] = val;
+            } else {
+                cur[v] = val;
+            }
+        }
+        e.try_eval(&cur, &nxt).map(|x| x != 0)
+    };
+    match vars.as_slice() {
+        [] => eval(None).map_or(e.clone(), core::Expr::Bool),
+        [(v, next)] => {
+            let results: Option<Vec<bool>> = spec
+                .domain_values(&spec.vars[*v].domain)
+                .map(|val| eval(Some((*v, *next, val))))
+                .collect();
+            match results {
+                Some(r) if !r.is_empty() && r.iter().all(|&x| x == r[0]) => core::Expr::Bool(r[0]),
+                _ => e.clone(),
+            }
+        }
+        _ => e.clone(),
+    }
+}
+
 /// Rewrites a boolean expression so that no `Ite` remains: a boolean `ite(c, a, b)` becomes
 /// `(c & a) | (!c & b)`, and a comparison over an integer `ite` is pushed into both branches.
 fn lower(e: &core::Expr) -> core::Expr {
@@ -1347,7 +1461,7 @@ fn lower(e: &core::Expr) -> core::Expr {
         // Integer-valued expressions never stand where a boolean is expected in a checked
         // spec; treat them C-style rather than panic.
         E::Int(i) => E::Bool(*i != 0),
-        E::Add(..) | E::Sub(..) => E::Bool(true),
+        E::Add(..) | E::Sub(..) | E::Mul(..) | E::Mod(..) => E::Bool(true),
     }
 }
 
@@ -1450,7 +1564,9 @@ impl Exporter<'_> {
                 Err(false) => "FALSE".into(),
             },
             // `lower` removed these.
-            E::Ite(..) | E::Int(_) | E::Add(..) | E::Sub(..) => self.bool_expr(&lower(e), top),
+            E::Ite(..) | E::Int(_) | E::Add(..) | E::Sub(..) | E::Mul(..) | E::Mod(..) => {
+                self.bool_expr(&lower(e), top)
+            }
         }
     }
 

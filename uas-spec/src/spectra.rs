@@ -18,7 +18,8 @@
 //! and       := past (("&" | "and") past)*
 //! past      := cmp (("S" | "SINCE" | "T" | "TRIGGERED") cmp)*
 //! cmp       := sum (("=" | "!=" | "<" | "<=" | ">" | ">=") sum)? | sum "in" "{" expr,* "}"
-//! sum       := unary (("+" | "-") unary)*
+//! sum       := product (("+" | "-") product)*
+//! product   := unary (("*" | "mod" | "%") unary)*        -- `mod` by a positive constant
 //! unary     := ("!" | "not" | "-" | "PREV" | "Y" | "ONCE" | "O" | "HISTORICALLY" | "H") unary
 //!            | primary
 //! primary   := "true" | "false" | "TRUE" | "FALSE" | INT | IDENT | IDENT "(" expr,* ")"
@@ -54,7 +55,7 @@ struct Tok {
 
 const OPS: &[&str] = &[
     "<->", ":=", "->", "!=", "<=", ">=", "..", "(", ")", "{", "}", "[", "]", ",", ";", ":", "=",
-    "<", ">", "!", "&", "|", "+", "-", "*", "/", ".", "'",
+    "<", ">", "!", "&", "|", "+", "-", "*", "/", "%", ".", "'",
 ];
 
 fn lex(text: &str) -> Result<Vec<Tok>, Diagnostic> {
@@ -663,14 +664,30 @@ impl P {
     }
 
     fn sum(&mut self) -> PResult<Expr> {
-        let mut l = self.unary()?;
+        let mut l = self.product()?;
         loop {
             let op = if self.is_op("+") {
                 BinOp::Add
             } else if self.is_op("-") {
                 BinOp::Sub
-            } else if self.is_op("*") || self.is_op("/") || self.is_kw("mod") {
-                return Err(self.unsupported(self.here(), "multiplication, division and `mod` are"));
+            } else {
+                return Ok(l);
+            };
+            self.pos += 1;
+            let r = self.product()?;
+            l = bin(op, l, r);
+        }
+    }
+
+    fn product(&mut self) -> PResult<Expr> {
+        let mut l = self.unary()?;
+        loop {
+            let op = if self.is_op("*") {
+                BinOp::Mul
+            } else if self.is_kw("mod") || self.is_op("%") {
+                BinOp::Mod
+            } else if self.is_op("/") {
+                return Err(self.unsupported(self.here(), "integer division is"));
             } else {
                 return Ok(l);
             };

@@ -219,7 +219,7 @@ fn unsupported_constructs_are_spanned_errors_all_at_once() {
         "2:8: `import` needs the importing file's directory; read the spec from a file",
         "3:15: Spectra arrays of more than one dimension are recognized but not supported yet",
         "5:27: Spectra `.first` is recognized but not supported yet",
-        "6:9: Spectra multiplication, division and `mod` are recognized but not supported yet",
+        "6:9: Spectra integer division is recognized but not supported yet",
         "7:19: Spectra quantifiers over anything but `Int(a..b)` are recognized but not supported yet",
         "8:1: Spectra `weight` is recognized but not supported yet",
     ];
@@ -234,7 +234,7 @@ import \"DwyerPatterns.spectra\";
 env boolean[3][2] a;
 sys Int(0..3) n;
 predicate p(boolean a): a.first;
-gar G n * 2 = 2;
+gar G n / 2 = 2;
 gar G forall x in n. true;
 weight 3 n = 1;",
     );
@@ -610,5 +610,22 @@ fn arrays_and_quantifiers_unroll_to_their_elements() {
         es.iter()
             .any(|e| e.contains("the array `g` needs an index")),
         "{es:#?}"
+    );
+}
+
+#[test]
+fn multiplication_and_mod() {
+    same(
+        "spec X
+         env Int(0..3) a; env Int(0..2) b; sys Int(0..9) p; sys Int(0..2) r;
+         gar G next(p) = next(a) * next(b);
+         gar G next(r) = (next(a) + 2) mod 3;",
+        "machine X {
+            env { a: 0..=3, b: 0..=2 } sys { p: 0..=9, r: 0..=2 }
+            guarantee {
+                always next(p) == next(a) * next(b);
+                always next(r) == (next(a) + 2) % 3;
+            }
+        }",
     );
 }
