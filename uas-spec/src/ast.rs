@@ -217,6 +217,9 @@ pub struct VarDecl {
     pub ty: TypeExpr,
     /// `= e`: shorthand for `init name == e`.
     pub init: Option<Expr>,
+    /// `#[sense(|t| ..)]`: the Rust closure (as text) that computes this input from a
+    /// telemetry snapshot, and where it was written.
+    pub sense: Option<(String, Span)>,
 }
 
 /// A type as written.

@@ -698,6 +698,15 @@ fn check_machine(
                 let Some(domain) = ck.resolve_type(&v.ty) else {
                     continue;
                 };
+                if let (Some((_, sp)), false) = (&v.sense, b.kind == VarKind::Env) {
+                    ck.diags.push(Diagnostic::error(
+                        *sp,
+                        format!(
+                            "`#[sense(..)]` belongs on an `env` variable: `{}` is chosen by the controller, not read from telemetry",
+                            v.name.name
+                        ),
+                    ));
+                }
                 ck.var_index.insert(v.name.name.clone(), ck.vars.len());
                 ck.vars.push(core::Var {
                     name: v.name.name.clone(),
@@ -709,6 +718,7 @@ fn check_machine(
                     domain,
                     hidden: b.kind == VarKind::Aux,
                     span: v.name.span,
+                    sense: v.sense.as_ref().map(|(s, _)| s.clone()),
                 });
                 if v.init.is_some() {
                     inits.push((b.kind, v));
@@ -994,6 +1004,7 @@ impl<'a> Checker<'a> {
                             domain: Domain::Bool,
                             hidden: true,
                             span: c.span,
+                            sense: None,
                         });
                         self.clauses.push(core::Clause {
                             kind: ClauseKind::SysSafety,
@@ -2291,6 +2302,7 @@ impl Checker<'_> {
             domain: domain.clone(),
             hidden: true,
             span,
+            sense: None,
         });
         let m = Expr::Var { var, next: false };
         let m_next = Expr::Var { var, next: true };

@@ -59,6 +59,9 @@ pub struct Var {
     pub hidden: bool,
     /// Where it was declared.
     pub span: Span,
+    /// `#[sense(|t| ..)]` on an input: the Rust closure (as text) that computes it from a
+    /// telemetry snapshot (generated `Inputs::sense`).
+    pub sense: Option<String>,
 }
 
 /// The six kinds of GR(1) clause.

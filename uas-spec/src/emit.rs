@@ -50,6 +50,8 @@ pub struct Field {
     pub var: Option<VarId>,
     /// Its Rust type.
     pub ty: FieldType,
+    /// For an input with `#[sense(..)]`: the closure (as text) that computes it.
+    pub sense: Option<String>,
 }
 
 impl Field {
@@ -87,6 +89,7 @@ impl Interface {
     pub fn from_spec(spec: &Spec, public: bool) -> Interface {
         let field = |(v, var): (VarId, &crate::core::Var)| Field {
             name: var.name.clone(),
+            sense: var.sense.clone(),
             var: Some(v),
             ty: match &var.domain {
                 Domain::Bool => FieldType::Bool,
@@ -161,6 +164,7 @@ impl Interface {
                     name: v.name.name.clone(),
                     var: None,
                     ty,
+                    sense: v.sense.as_ref().map(|(s, _)| s.clone()),
                 };
                 let list = match block.kind {
                     VarKind::Env => &mut inputs,
@@ -721,6 +725,7 @@ pub fn generate(m: &MachineCode) -> TokenStream {
     let module_doc = format!(
         "The machine `{name_str}` synthesized by `gr1!`: its types, strategy and controller."
     );
+    let sensing = sense_tokens(iface);
     let reexport = if matches!(m.body, Body::Unrealizable(_)) {
         quote!()
     } else {
@@ -734,11 +739,51 @@ pub fn generate(m: &MachineCode) -> TokenStream {
             pub const NAME: &str = #name_str;
             #(#enums)*
             #inputs
+            #sensing
             #outputs
             #(#exports)*
             #body
         }
         #reexport
+    }
+}
+
+/// `Inputs::sense`, when some input has `#[sense(|t| ..)]`: each such input computed from a
+/// telemetry snapshot (an integer saturated into its range). Needs `uas-runtime`'s `std`
+/// feature (the telemetry types).
+fn sense_tokens(iface: &Interface) -> TokenStream {
+    let mut sets = Vec::new();
+    for f in &iface.inputs {
+        let Some(text) = &f.sense else { continue };
+        let Some(name) = ident(&f.name) else { continue };
+        let closure: TokenStream = match text.parse() {
+            Ok(t) => t,
+            Err(e) => {
+                return compile_error_at(
+                    Span::call_site(),
+                    &format!("`#[sense(..)]` of `{}` is not Rust: {e}", f.name),
+                )
+            }
+        };
+        let value = quote!((#closure)(t));
+        sets.push(match &f.ty {
+            FieldType::Int { .. } => {
+                quote!(self.#name = ::uas_runtime::Bounded::saturating((#value) as i64);)
+            }
+            _ => quote!(self.#name = #value;),
+        });
+    }
+    if sets.is_empty() {
+        return TokenStream::new();
+    }
+    quote! {
+        impl Inputs {
+            /// Sets every input declared with `#[sense(..)]` from a telemetry snapshot; the
+            /// other inputs keep their values.
+            pub fn sense(&mut self, t: &::uas_runtime::telemetry::Telemetry) {
+                #(#sets)*
+            }
+        }
     }
 }
 

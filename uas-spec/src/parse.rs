@@ -17,7 +17,7 @@
 //! enum_decl   := "enum" IDENT "{" IDENT ("," IDENT)* ","? "}"
 //! const_decl  := "pub"? "const" IDENT (":" IDENT)? "=" expr ";"
 //! var_block   := ("env" | "sys" | "aux") "{" var ("," var)* ","? "}"
-//! var         := doc* IDENT ":" type ("=" expr)?
+//! var         := doc* ("#" "[" "sense" "(" RUST_CLOSURE ")" "]")? IDENT ":" type ("=" expr)?
 //! type        := "bool" | sum "..=" sum | IDENT
 //! define      := "define" IDENT ("(" (IDENT ":" type),* ")")? "=" expr ";"
 //! assume      := "assume" "{" clause* "}"
@@ -134,6 +134,8 @@ enum Tok {
     BadLit(String, Span),
     Op(&'static str, Span),
     Group(Delimiter, Vec<Tok>, Span, Span),
+    /// `#[sense(closure)]`: the closure's tokens as text, kept for the generated code.
+    Sense(String, Span),
 }
 
 impl Tok {
@@ -143,7 +145,8 @@ impl Tok {
             | Tok::Int(_, s)
             | Tok::Str(_, s)
             | Tok::BadLit(_, s)
-            | Tok::Op(_, s) => *s,
+            | Tok::Op(_, s)
+            | Tok::Sense(_, s) => *s,
             Tok::Group(_, _, open, close) => open.join(*close),
         }
     }
@@ -158,6 +161,7 @@ impl Tok {
             Tok::Group(Delimiter::Bracket, ..) => "`[`".into(),
             Tok::Group(Delimiter::Parenthesis, ..) => "`(`".into(),
             Tok::Group(Delimiter::None, ..) => "a group".into(),
+            Tok::Sense(..) => "`#[sense(..)]`".into(),
         }
     }
 }
@@ -193,6 +197,11 @@ fn lex(stream: TokenStream) -> Vec<Tok> {
                 ));
                 i += 1;
             }
+            TokenTree::Punct(p) if p.as_char() == '#' && sense_attr(trees.get(i + 1)).is_some() => {
+                let (text, span) = sense_attr(trees.get(i + 1)).expect("checked");
+                out.push(Tok::Sense(text, Span::from_pm(p.span()).join(span)));
+                i += 2;
+            }
             TokenTree::Punct(_) => {
                 // Collect a run of joint punctuation, then split it greedily into operators.
                 let mut run: Vec<(char, proc_macro2::Span)> = Vec::new();
@@ -225,6 +234,25 @@ fn lex(stream: TokenStream) -> Vec<Tok> {
         }
     }
     out
+}
+
+/// `[sense(..)]` after a `#`: the parenthesised tokens as text, and the attribute's span.
+fn sense_attr(tree: Option<&TokenTree>) -> Option<(String, Span)> {
+    let TokenTree::Group(g) = tree? else {
+        return None;
+    };
+    if g.delimiter() != Delimiter::Bracket {
+        return None;
+    }
+    let inner: Vec<TokenTree> = g.stream().into_iter().collect();
+    match inner.as_slice() {
+        [TokenTree::Ident(id), TokenTree::Group(args)]
+            if id == "sense" && args.delimiter() == Delimiter::Parenthesis =>
+        {
+            Some((args.stream().to_string(), Span::from_pm(g.span_close())))
+        }
+        _ => None,
+    }
 }
 
 fn lex_literal(lit: &proc_macro2::Literal) -> Tok {
@@ -779,7 +807,18 @@ impl<'a> Parser<'a> {
     }
 
     fn var_decl(&mut self) -> PResult<VarDecl> {
-        let (docs, attrs) = self.attributes()?;
+        let (mut docs, mut attrs) = self.attributes()?;
+        let mut sense = None;
+        while let Some(Tok::Sense(text, sp)) = self.peek() {
+            if sense.is_some() {
+                return Err(Diagnostic::error(*sp, "`#[sense(..)]` is given twice"));
+            }
+            sense = Some((text.clone(), *sp));
+            self.pos += 1;
+            let (d2, a2) = self.attributes()?;
+            docs.extend(d2);
+            attrs.extend(a2);
+        }
         if let Some(a) = attrs.first() {
             return Err(Diagnostic::error(
                 a.key.span,
@@ -799,6 +838,7 @@ impl<'a> Parser<'a> {
             name,
             ty,
             init,
+            sense,
         })
     }
 

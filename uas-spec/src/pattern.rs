@@ -324,6 +324,7 @@ impl<'a> Expander<'a, '_> {
                             name: Ident::new(fresh(&v.name.name), span),
                             ty: sub.ty(&v.ty),
                             init: v.init.as_ref().map(|e| sub.expr(e)),
+                            sense: None,
                         });
                     }
                 }

@@ -549,6 +549,7 @@ mod tests {
             domain,
             hidden,
             span: Span::call_site(),
+            sense: None,
         }
     }
 

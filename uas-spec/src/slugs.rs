@@ -387,6 +387,7 @@ fn declaration(l: &SrcLine, errors: &mut Vec<Diagnostic>) -> Option<VarDecl> {
             ty: TypeExpr::Bool(name.span),
             name,
             init: None,
+            sense: None,
         });
     };
     // The range `lo...hi`.
@@ -452,6 +453,7 @@ fn declaration(l: &SrcLine, errors: &mut Vec<Diagnostic>) -> Option<VarDecl> {
         name,
         ty: TypeExpr::Range(Box::new(lo), Box::new(hi), span),
         init: None,
+        sense: None,
     })
 }
 
@@ -2051,6 +2053,7 @@ mod tests {
             domain,
             hidden: false,
             span: Span::call_site(),
+            sense: None,
         }
     }
 

@@ -1005,6 +1005,7 @@ fn module(
                             name: n,
                             ty,
                             init,
+                            sense: None,
                         }),
                         Some(len) => {
                             // `x[i]` is the variable `x_i`.
@@ -1014,6 +1015,7 @@ fn module(
                                     name: Ident::new(format!("{}_{i}", n.name), n.span),
                                     ty: ty.clone(),
                                     init: None,
+                                    sense: None,
                                 });
                             }
                             arrays.insert(n.name.clone(), len);
@@ -1157,6 +1159,7 @@ fn module(
                         name: n,
                         ty,
                         init: None,
+                        sense: None,
                     });
                 }
                 "counter" => {
@@ -1167,6 +1170,7 @@ fn module(
                         name: n,
                         ty,
                         init: None,
+                        sense: None,
                     });
                     guarantee.extend(clauses);
                 }
@@ -1354,6 +1358,7 @@ fn finish(mut m: Module, lib: Library) -> Result<File, Diagnostics> {
                     name: Ident::new(format!("{prefix}{}", n.name), at),
                     ty,
                     init: None,
+                    sense: None,
                 });
             }
             for (j, (kind, e)) in pat.clauses.iter().enumerate() {
