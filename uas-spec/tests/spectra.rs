@@ -629,3 +629,62 @@ fn multiplication_and_mod() {
         }",
     );
 }
+
+#[test]
+fn the_library_counter_says_what_spectra_counters_say() {
+    // Spectra's counter and `uas::counter` in our own language: the same game.
+    for (modes, ours) in [
+        ("overflow: keep; underflow: false;", "overflow = 0, underflow = 2"),
+        ("overflow: modulo; underflow: keep;", "overflow = 1, underflow = 0"),
+        ("overflow: false; underflow: modulo;", "overflow = 2, underflow = 1"),
+    ] {
+        let a = spectra(&format!(
+            "spec K
+             env boolean up; env boolean down; env boolean rst; sys boolean x;
+             counter c(0..2) {{ c = 1; inc: up; dec: down; reset: rst; {modes} }}
+             gar ini !x;
+             gar G next(x) <-> next(c) = 2;"
+        ));
+        let b = gr1(&format!(
+                "machine K {{
+                    env {{ up: bool, down: bool, rst: bool }} sys {{ x: bool }} aux {{ c: 0..=2 }}
+                    guarantee {{
+                        init c == 1 & !x;
+                        uas::counter(value = c, lo = 0, hi = 2, inc = up, dec = down, reset = rst, {ours});
+                        always next(x) <-> next(c) == 2;
+                    }}
+                }}"
+        ));
+        // Both are deterministic: the same inputs give the same counter, step by step, and
+        // a forbidden step is forbidden in both.
+        let idx = |s: &Spec, n: &str| s.vars.iter().position(|v| v.name == n).unwrap();
+        let mut seed = 11u64;
+        let mut compared = 0;
+        for _ in 0..200 {
+            let (mut pa, mut pb): (Option<Vec<i64>>, Option<Vec<i64>>) = (None, None);
+            for _ in 0..8 {
+                let r = oracle::gen::splitmix(&mut seed);
+                let mut ea = vec![0; a.vars.len()];
+                let mut eb = vec![0; b.vars.len()];
+                for (k, n) in ["up", "down", "rst"].iter().enumerate() {
+                    let v = (r >> k & 1) as i64 * ((r >> 8) % 4 != 0 || k != 2) as i64;
+                    ea[idx(&a, n)] = v;
+                    eb[idx(&b, n)] = v;
+                }
+                let sa = oracle::sim::step(&a, pa.as_deref(), &ea);
+                let sb = oracle::sim::step(&b, pb.as_deref(), &eb);
+                match (sa, sb) {
+                    (Ok(x), Ok(y)) => {
+                        assert_eq!(x[idx(&a, "c")], y[idx(&b, "c")], "{modes}");
+                        compared += 1;
+                        pa = Some(x);
+                        pb = Some(y);
+                    }
+                    (Err(_), Err(_)) => break,
+                    (x, y) => panic!("{modes}: one side is stuck: {x:?} vs {y:?}"),
+                }
+            }
+        }
+        assert!(compared > 500, "{modes}: only {compared} steps compared");
+    }
+}
