@@ -634,9 +634,18 @@ fn multiplication_and_mod() {
 fn the_library_counter_says_what_spectra_counters_say() {
     // Spectra's counter and `uas::counter` in our own language: the same game.
     for (modes, ours) in [
-        ("overflow: keep; underflow: false;", "overflow = 0, underflow = 2"),
-        ("overflow: modulo; underflow: keep;", "overflow = 1, underflow = 0"),
-        ("overflow: false; underflow: modulo;", "overflow = 2, underflow = 1"),
+        (
+            "overflow: keep; underflow: false;",
+            "overflow = 0, underflow = 2",
+        ),
+        (
+            "overflow: modulo; underflow: keep;",
+            "overflow = 1, underflow = 0",
+        ),
+        (
+            "overflow: false; underflow: modulo;",
+            "overflow = 2, underflow = 1",
+        ),
     ] {
         let a = spectra(&format!(
             "spec K
