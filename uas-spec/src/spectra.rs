@@ -469,84 +469,47 @@ impl P {
         }
         let sp = at.join(self.prev());
         let e = |k: ExprKind| Expr::new(k, sp);
-        let c = || e(ExprKind::Path(vec![Ident::new(n.name.clone(), sp)]));
-        let next = |x: Expr| e(ExprKind::Call(Ident::new("next", sp), vec![x]));
         let int = |v: i64| e(ExprKind::Int(v));
-        let not = |x: Expr| e(ExprKind::Unary(UnOp::Not, Box::new(x)));
-        let f = || e(ExprKind::Bool(false));
-        let when = |x: &Option<Expr>| x.clone().map(next).unwrap_or_else(f);
-        let (inc, dec, reset) = (when(&rule[0]), when(&rule[1]), when(&rule[2]));
-        let up = bin(
-            BinOp::And,
-            bin(BinOp::And, inc.clone(), not(dec.clone())),
-            not(reset.clone()),
-        );
-        let down = bin(
-            BinOp::And,
-            bin(BinOp::And, dec.clone(), not(inc.clone())),
-            not(reset.clone()),
-        );
-        let stay = bin(
-            BinOp::And,
-            not(reset.clone()),
-            bin(BinOp::Iff, inc.clone(), dec.clone()),
-        );
-        let eq_next = |v: Expr| bin(BinOp::Eq, next(c()), v);
-        let label = |s: &str| Some(Ident::new(format!("{}.{s}", n.name), sp));
-        let mut out = Vec::new();
-        let clause = |l: &str, body: ClauseBody| Clause {
-            label: label(l),
-            body,
-            span: sp,
+        let arg = |name: &str, v: Expr| (Ident::new(name, sp), v);
+        // The rules are the library's `uas::counter`: one instance, labelled by the counter.
+        let mode = |m: &str| {
+            int(["keep", "modulo", "false"]
+                .iter()
+                .position(|x| *x == m)
+                .unwrap_or(2) as i64)
         };
-        for (k, x) in init.into_iter().enumerate() {
-            out.push(clause(&format!("ini{}", k + 1), ClauseBody::Init(x)));
+        let mut args = vec![
+            arg(
+                "value",
+                e(ExprKind::Path(vec![Ident::new(n.name.clone(), sp)])),
+            ),
+            arg("lo", int(lo)),
+            arg("hi", int(hi)),
+            arg("overflow", mode(&over)),
+            arg("underflow", mode(&under)),
+        ];
+        for (name, r) in ["inc", "dec", "reset"].iter().zip(rule) {
+            if let Some(x) = r {
+                args.push(arg(name, x));
+            }
         }
-        out.push(clause(
-            "reset",
-            ClauseBody::Always(bin(BinOp::Implies, reset, eq_next(int(lo)))),
-        ));
-        out.push(clause(
-            "stay",
-            ClauseBody::Always(bin(BinOp::Implies, stay, eq_next(c()))),
-        ));
-        let at_hi = bin(BinOp::Eq, c(), int(hi));
-        let at_lo = bin(BinOp::Eq, c(), int(lo));
-        // Counting up: `c + 1` below the top; at the top, the overflow rule.
-        out.push(clause(
-            "inc",
-            ClauseBody::Always(bin(
-                BinOp::Implies,
-                bin(BinOp::And, up.clone(), not(at_hi.clone())),
-                eq_next(bin(BinOp::Add, c(), int(1))),
-            )),
-        ));
-        let top = match over.as_str() {
-            "keep" => eq_next(int(hi)),
-            "modulo" => eq_next(int(lo)),
-            _ => f(),
-        };
-        out.push(clause(
-            "overflow",
-            ClauseBody::Always(bin(BinOp::Implies, bin(BinOp::And, up, at_hi), top)),
-        ));
-        out.push(clause(
-            "dec",
-            ClauseBody::Always(bin(
-                BinOp::Implies,
-                bin(BinOp::And, down.clone(), not(at_lo.clone())),
-                eq_next(bin(BinOp::Sub, c(), int(1))),
-            )),
-        ));
-        let bottom = match under.as_str() {
-            "keep" => eq_next(int(lo)),
-            "modulo" => eq_next(int(hi)),
-            _ => f(),
-        };
-        out.push(clause(
-            "underflow",
-            ClauseBody::Always(bin(BinOp::Implies, bin(BinOp::And, down, at_lo), bottom)),
-        ));
+        let mut out: Vec<Clause> = init
+            .into_iter()
+            .enumerate()
+            .map(|(k, x)| Clause {
+                label: Some(Ident::new(format!("{}.ini{}", n.name, k + 1), sp)),
+                body: ClauseBody::Init(x),
+                span: sp,
+            })
+            .collect();
+        out.push(Clause {
+            label: Some(Ident::new(n.name.clone(), sp)),
+            body: ClauseBody::Use {
+                path: vec![Ident::new("uas", sp), Ident::new("counter", sp)],
+                args,
+            },
+            span: sp,
+        });
         let ty = TypeExpr::Range(Box::new(int(lo)), Box::new(int(hi)), sp);
         Ok((n, ty, out))
     }
@@ -1384,13 +1347,18 @@ fn finish(mut m: Module, lib: Library) -> Result<File, Diagnostics> {
     // Unroll quantifiers and resolve array indexing.
     let env = std::collections::HashMap::new();
     for c in m.assume.iter_mut().chain(m.guarantee.iter_mut()) {
-        let e = match &mut c.body {
-            ClauseBody::Init(e) | ClauseBody::Always(e) | ClauseBody::InfinitelyOften(e) => e,
+        let exprs: Vec<&mut Expr> = match &mut c.body {
+            ClauseBody::Init(e) | ClauseBody::Always(e) | ClauseBody::InfinitelyOften(e) => {
+                vec![e]
+            }
+            ClauseBody::Use { args, .. } => args.iter_mut().map(|(_, e)| e).collect(),
             _ => continue,
         };
-        match unroll(e, &env, &m.arrays) {
-            Ok(x) => *e = x,
-            Err(d) => errors.push(d),
+        for e in exprs {
+            match unroll(e, &env, &m.arrays) {
+                Ok(x) => *e = x,
+                Err(d) => errors.push(d),
+            }
         }
     }
     for d in m.defines.iter_mut() {
