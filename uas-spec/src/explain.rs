@@ -453,12 +453,7 @@ impl Report {
             ));
         }
         if let Some(a) = &self.assumptions {
-            let names = |is: &[usize]| {
-                is.iter()
-                    .map(|&i| format!("`{}`", spec.clauses[i].display_name()))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            };
+            let names = |is: &[usize]| clause_names_or(spec, is, "");
             if a.needed.is_empty() {
                 out.push_str("  the controller needs none of the assumptions\n");
             } else {
@@ -539,11 +534,7 @@ impl UnrealizableCore {
             first = first.with_note(
                 format!(
                     "the core: {}; dropping any one of them makes the spec realizable",
-                    self.core_labels(spec)
-                        .iter()
-                        .map(|l| format!("`{l}`"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
+                    clause_names_or(spec, &self.guarantees, "")
                 ),
                 None,
             );
@@ -575,7 +566,6 @@ impl UnrealizableCore {
         let mut out = String::from("how the environment wins:\n");
         out.push_str(&render_table(spec, &play.steps, loop_start(play)));
         let name = |i: usize| format!("`{}`", spec.clauses[i].display_name());
-        let names = |is: &[usize]| is.iter().map(|&i| name(i)).collect::<Vec<_>>().join(", ");
         let last = play.steps.len().saturating_sub(1);
         match &play.end {
             PlayEnd::Loop { start, .. } => {
@@ -598,20 +588,12 @@ impl UnrealizableCore {
                 out.push_str(&format!(
                     "after step {last} the environment moves to {}; then no output satisfies {}",
                     moves.join(", "),
-                    if self.dead_end.is_empty() {
-                        "the safety guarantees".to_string()
-                    } else {
-                        names(&self.dead_end)
-                    }
+                    clause_names_or(spec, &self.dead_end, "the safety guarantees")
                 ));
             }
             PlayEnd::NoInitialOutput => out.push_str(&format!(
                 "for this initial input no initial output satisfies {}",
-                if self.dead_end.is_empty() {
-                    "the initial guarantees".to_string()
-                } else {
-                    names(&self.dead_end)
-                }
+                clause_names_or(spec, &self.dead_end, "the initial guarantees")
             )),
             PlayEnd::Truncated => out.push_str("(the play was cut at its step budget)"),
         }
@@ -800,26 +782,43 @@ pub(crate) fn conflict_clauses(
         .iter()
         .map(|&i| (i, bank.clauses[i].restrict(fixed)))
         .collect();
-    let mut acc = base.clone();
-    for b in restricted.values() {
-        acc = acc.and(b);
-    }
-    if !acc.is_false() {
-        return Vec::new();
-    }
-    let mut found = ddmin::<()>(&cands, |s| {
+    unsat_core(&base, &cands, |i| &restricted[&i])
+}
+
+/// A minimal subset of `cands` (sorted) whose BDDs, conjoined with `base`, are empty; empty
+/// if even all of them together are satisfiable.
+pub(crate) fn unsat_core<'b>(
+    base: &Bdd,
+    cands: &[usize],
+    bdd: impl Fn(usize) -> &'b Bdd,
+) -> Vec<usize> {
+    let conflict = |s: &[usize]| {
         let mut acc = base.clone();
-        for i in s {
-            acc = acc.and(&restricted[i]);
+        for &i in s {
+            acc = acc.and(bdd(i));
             if acc.is_false() {
-                return Ok(true);
+                return true;
             }
         }
-        Ok(acc.is_false())
-    })
-    .unwrap_or_default();
+        acc.is_false()
+    };
+    if !conflict(cands) {
+        return Vec::new();
+    }
+    let mut found = ddmin::<()>(cands, |s| Ok(conflict(s))).unwrap_or_default();
     found.sort_unstable();
     found
+}
+
+/// `` `a`, `b` `` for the clauses `is`, or `otherwise` when there are none.
+pub(crate) fn clause_names_or(spec: &Spec, is: &[usize], otherwise: &str) -> String {
+    if is.is_empty() {
+        return otherwise.to_string();
+    }
+    is.iter()
+        .map(|&i| format!("`{}`", spec.clauses[i].display_name()))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The BDD literals that fix the variables of `owner` (all if `None`) to `vals`.

@@ -31,7 +31,10 @@
 //!   assumption and the safety assumptions separately (`falsifiable_assumption`).
 
 use super::counter::{CounterStrategy, PlayEnd};
-use super::{assignment, conflict_clauses, ddmin, pick_close, plain_value, render_table};
+use super::{
+    assignment, clause_names_or, conflict_clauses, pick_close, plain_value, render_table,
+    unsat_core,
+};
 use crate::core::{ClauseKind, InitSemantics, Owner, Spec};
 use crate::diag::{Diagnostic, Severity, Span};
 use crate::encode::{ClauseBdds, Game};
@@ -114,13 +117,6 @@ impl Finding {
             "example": self.example,
         })
     }
-}
-
-fn names(spec: &Spec, cs: &[usize]) -> String {
-    cs.iter()
-        .map(|&i| format!("`{}`", spec.clauses[i].display_name()))
-        .collect::<Vec<_>>()
-        .join(", ")
 }
 
 /// `name = value, ...` for the variables of `owner` (all if `None`), generated ones left out.
@@ -206,19 +202,7 @@ impl<'a> Context<'a> {
 
     /// A minimal subset of `cands` whose conjunction with `base` is empty.
     fn empty_core(&self, base: &Bdd, cands: &[usize]) -> Vec<usize> {
-        let mut core = ddmin::<()>(cands, |s| {
-            let mut acc = base.clone();
-            for &i in s {
-                acc = acc.and(&self.bank.clauses[i]);
-                if acc.is_false() {
-                    return Ok(true);
-                }
-            }
-            Ok(acc.is_false())
-        })
-        .unwrap_or_default();
-        core.sort_unstable();
-        core
+        unsat_core(base, cands, |i| &self.bank.clauses[i])
     }
 
     /// A state of `set` (over unprimed variables), values as close to the domains' first
@@ -293,7 +277,7 @@ impl<'a> Context<'a> {
                 Severity::Warning,
                 format!(
                     "the initial assumptions cannot all hold ({}): every controller wins vacuously",
-                    names(spec, &core)
+                    clause_names_or(spec, &core, "")
                 ),
                 core,
             ));
@@ -319,11 +303,7 @@ impl<'a> Context<'a> {
                         Severity::Error,
                         format!(
                             "for an allowed initial input no initial output satisfies {}",
-                            if core.is_empty() {
-                                "the initial guarantees".to_string()
-                            } else {
-                                names(spec, &core)
-                            }
+                            clause_names_or(spec, &core, "the initial guarantees")
                         ),
                         core,
                     )
@@ -348,7 +328,7 @@ impl<'a> Context<'a> {
                 Severity::Warning,
                 format!(
                     "no initial state satisfies {}: under `init = \"all\"` every controller wins vacuously",
-                    names(spec, &core)
+                    clause_names_or(spec, &core, "")
                 ),
                 core,
             ));
@@ -385,7 +365,7 @@ impl<'a> Context<'a> {
                             format!(
                                 "the environment can force a deadlock: after {n} step{} no output satisfies {}",
                                 if n == 1 { "" } else { "s" },
-                                if core.is_empty() { "the safety guarantees".to_string() } else { names(spec, &core) }
+                                clause_names_or(spec, &core, "the safety guarantees")
                             ),
                             core,
                         )
@@ -434,11 +414,7 @@ impl<'a> Context<'a> {
                             Severity::Warning,
                             format!(
                                 "deadlock: in a reachable state an allowed input leaves no output that satisfies {}; a controller must never enter that state",
-                                if core.is_empty() {
-                                    "the safety guarantees".to_string()
-                                } else {
-                                    names(spec, &core)
-                                }
+                                clause_names_or(spec, &core, "the safety guarantees")
                             ),
                             core,
                         )
@@ -625,7 +601,7 @@ impl<'a> Context<'a> {
                     Severity::Warning,
                     format!(
                         "no run satisfies all the assumptions ({}): every controller wins vacuously",
-                        names(spec, &core)
+                        clause_names_or(spec, &core, "")
                     ),
                     core,
                 ));
@@ -704,7 +680,7 @@ impl<'a> Context<'a> {
                     format!(
                         "the guarantee `{}` follows from {}: it adds nothing",
                         spec.clauses[k].display_name(),
-                        names(spec, &by)
+                        clause_names_or(spec, &by, "")
                     ),
                     cl,
                 ));
