@@ -1424,7 +1424,7 @@ impl<'a> Checker<'a> {
                         };
                         Some((Expr::Cmp(cop, Box::new(x), Box::new(y)), Ty::Bool))
                     }
-                    BinOp::Add | BinOp::Sub => {
+                    BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Mod => {
                         if tx != Ty::Int || ty != Ty::Int {
                             let (an, bn) = (self.ty_name(tx), self.ty_name(ty));
                             self.err(
@@ -1433,32 +1433,23 @@ impl<'a> Checker<'a> {
                             );
                             return None;
                         }
-                        let r = if *op == BinOp::Add {
-                            Expr::Add(Box::new(x), Box::new(y))
-                        } else {
-                            Expr::Sub(Box::new(x), Box::new(y))
+                        let (x, y) = (Box::new(x), Box::new(y));
+                        let r = match op {
+                            BinOp::Add => Expr::Add(x, y),
+                            BinOp::Sub => Expr::Sub(x, y),
+                            BinOp::Mul => Expr::Mul(x, y),
+                            _ => match *y {
+                                Expr::Int(k) if k > 0 => Expr::Mod(x, k),
+                                _ => {
+                                    self.err(
+                                        b.span,
+                                        "the divisor of `%` must be a positive constant",
+                                    );
+                                    return None;
+                                }
+                            },
                         };
                         Some((r, Ty::Int))
-                    }
-                    BinOp::Mul | BinOp::Mod => {
-                        if tx != Ty::Int || ty != Ty::Int {
-                            let (an, bn) = (self.ty_name(tx), self.ty_name(ty));
-                            self.err(
-                                e.span,
-                                format!("`{}` needs integers, found {an} and {bn}", op.symbol()),
-                            );
-                            return None;
-                        }
-                        if *op == BinOp::Mul {
-                            return Some((Expr::Mul(Box::new(x), Box::new(y)), Ty::Int));
-                        }
-                        match y {
-                            Expr::Int(k) if k > 0 => Some((Expr::Mod(Box::new(x), k), Ty::Int)),
-                            _ => {
-                                self.err(b.span, "the divisor of `%` must be a positive constant");
-                                None
-                            }
-                        }
                     }
                 }
             }
