@@ -265,8 +265,8 @@ impl P {
     }
     /// Skips the rest of a broken item: up to a `;` outside braces, or past the `}` that
     /// closes a block the item opened (and a `;` right after it).
-    fn skip_to_semi(&mut self) {
-        let mut depth = 0usize;
+    fn skip_to_semi(&mut self, open: usize) {
+        let mut depth = open;
         while let Some(t) = self.peek() {
             let t = t.clone();
             self.pos += 1;
@@ -1202,14 +1202,21 @@ fn module(
         })();
         if let Err(d) = r {
             errors.push(d);
-            // An item that failed after its `;` (an import that cannot be read) is over;
-            // otherwise skip the rest of it.
-            let finished = p.pos > start_pos && p.toks[p.pos - 1].t == T::Op(";");
+            // An item that failed after its closing `;` (an import that cannot be read) is
+            // over; otherwise skip the rest of it, including the blocks it has opened.
+            let open = p.toks[start_pos..p.pos]
+                .iter()
+                .fold(0isize, |d, t| match t.t {
+                    T::Op("{") => d + 1,
+                    T::Op("}") => d - 1,
+                    _ => d,
+                });
+            let finished = open == 0 && p.pos > start_pos && p.toks[p.pos - 1].t == T::Op(";");
             if !finished {
                 if p.pos == start_pos {
                     p.pos += 1;
                 }
-                p.skip_to_semi();
+                p.skip_to_semi(open.max(0) as usize);
             }
         }
     }

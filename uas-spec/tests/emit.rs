@@ -295,3 +295,12 @@ fn time_limit_stops_synthesis_with_a_clear_error() {
     let bad = "#[gr1(time_limit = \"soon\")] machine M { env { x: bool } sys { y: bool } }";
     assert!(expand_text(bad).contains("cannot read `soon` as a time limit"));
 }
+
+#[test]
+fn attribute_value_errors() {
+    let zero = "#[gr1(time_limit = 0)] machine M { env { x: bool } sys { y: bool } }";
+    assert!(expand_text(zero).contains("`time_limit` must be positive"));
+    let twice =
+        "machine M { env { #[sense(|t| t.armed)] #[sense(|t| t.armed)] x: bool } sys { y: bool } }";
+    assert!(expand_text(twice).contains("`#[sense(..)]` is given twice"));
+}

@@ -697,3 +697,29 @@ fn the_library_counter_says_what_spectra_counters_say() {
         assert!(compared > 500, "{modes}: only {compared} steps compared");
     }
 }
+
+#[test]
+fn counter_pattern_and_array_declaration_errors() {
+    let es = errors(
+        "spec E
+env boolean a;
+counter c(3..1) { inc: a; }
+counter d(0..3) { inc: a; inc: a; }
+counter e(0..3) { overflow: wrap; }
+monitor boolean m { GF a; }
+sys boolean[0] z;",
+    );
+    for w in [
+        "3:9: the counter's range is empty",
+        "4:27: `inc` is given twice",
+        "5:29: expected `keep`, `false` or `modulo`, found `wrap`",
+        "6:21: Spectra liveness inside a `monitor` is recognized but not supported yet",
+        "7:13: an array has 1 to 4096 elements",
+    ] {
+        assert!(es.iter().any(|e| e == w), "missing {w:?} in {es:#?}");
+    }
+    // A broken block item does not swallow the items after it.
+    assert_eq!(es.len(), 5, "{es:#?}");
+    let es = errors("spec E\nenv boolean a;\npattern p(x) { alw x; }\ngar p(a, a);");
+    assert_eq!(es, ["4:5: pattern `p` takes 1 arguments, 2 given"]);
+}
