@@ -12,7 +12,11 @@
 //! compiler process, and on disk under cargo's target directory (`<target>/uas-spec-cache/`,
 //! found from `CARGO_TARGET_DIR` or as the nearest `target/` with a `CACHEDIR.TAG` above
 //! `CARGO_MANIFEST_DIR`). Setting `UAS_SPEC_NO_CACHE=1` turns both off. Nothing is ever
-//! written into the source tree.
+//! written into the source tree. The disk cache is kept to [`CACHE_MAX_ENTRIES`] entries and
+//! [`CACHE_MAX_BYTES`] bytes: a hit refreshes its entry's modification time, and each new
+//! entry evicts the least recently used ones beyond the limits (and temporary files left by
+//! interrupted writes), so a long-lived target directory does not fill up with the
+//! expansions of old spec versions.
 
 use crate::ast;
 use crate::check;
@@ -26,6 +30,11 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 use std::sync::{Mutex, OnceLock};
+
+/// At most this many expansions are kept in the disk cache.
+pub const CACHE_MAX_ENTRIES: usize = 512;
+/// At most this many bytes of expansions are kept in the disk cache.
+pub const CACHE_MAX_BYTES: u64 = 256 << 20;
 
 /// The environment variable that turns the synthesis cache off (any value but `0` or empty).
 pub const NO_CACHE_VAR: &str = "UAS_SPEC_NO_CACHE";
@@ -144,6 +153,7 @@ pub fn expand_with(input: TokenStream, opts: &ExpandOptions) -> Expansion {
     if let Some(p) = &disk_path {
         if let Ok(text) = std::fs::read_to_string(p) {
             if let Ok(tokens) = TokenStream::from_str(&text) {
+                touch(p);
                 if opts.memo {
                     if let Ok(mut m) = memo().lock() {
                         m.insert(key, text);
@@ -176,12 +186,66 @@ pub fn expand_with(input: TokenStream, opts: &ExpandOptions) -> Expansion {
             if std::fs::write(&tmp, &text).is_ok() && std::fs::rename(&tmp, p).is_err() {
                 let _ = std::fs::remove_file(&tmp);
             }
+            prune_cache(dir, CACHE_MAX_ENTRIES, CACHE_MAX_BYTES);
         }
     }
     Expansion {
         tokens,
         cache: CacheUse::Synthesized,
     }
+}
+
+/// Marks a cache entry as just used (best effort).
+fn touch(p: &Path) {
+    if let Ok(f) = std::fs::File::options().append(true).open(p) {
+        let _ = f.set_modified(std::time::SystemTime::now());
+    }
+}
+
+/// Keeps the newest `max_entries` expansions of at most `max_bytes` in `dir` and removes
+/// temporary files older than an hour; everything else in the directory is left alone.
+/// Best effort: an entry that cannot be read or removed is skipped. Returns how many
+/// entries were removed.
+pub fn prune_cache(dir: &Path, max_entries: usize, max_bytes: u64) -> usize {
+    let Ok(read) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    let now = std::time::SystemTime::now();
+    let mut entries = Vec::new();
+    for e in read.flatten() {
+        let path = e.path();
+        let Ok(meta) = e.metadata() else { continue };
+        let modified = meta.modified().unwrap_or(std::time::UNIX_EPOCH);
+        match path.extension().and_then(|x| x.to_str()) {
+            Some("rs") => entries.push((modified, meta.len(), path)),
+            Some("tmp") => {
+                if now
+                    .duration_since(modified)
+                    .is_ok_and(|age| age.as_secs() > 3600)
+                {
+                    let _ = std::fs::remove_file(&path);
+                }
+            }
+            _ => {}
+        }
+    }
+    if entries.len() <= max_entries && entries.iter().map(|e| e.1).sum::<u64>() <= max_bytes {
+        return 0;
+    }
+    // Newest first; keep while within both limits.
+    entries.sort_by(|a, b| b.0.cmp(&a.0));
+    let mut kept = 0usize;
+    let mut bytes = 0u64;
+    let mut removed = 0;
+    for (_, len, path) in entries {
+        if kept < max_entries && bytes + len <= max_bytes {
+            kept += 1;
+            bytes += len;
+        } else if std::fs::remove_file(&path).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
 }
 
 fn memo() -> &'static Mutex<HashMap<u128, String>> {
@@ -699,5 +763,47 @@ mod tests {
     fn keys_differ() {
         assert_ne!(cache_key("a"), cache_key("b"));
         assert_eq!(cache_key("a"), cache_key("a"));
+    }
+
+    #[test]
+    fn disk_cache_is_pruned_least_recently_used_first() {
+        // Pruning keeps the newest entries within both limits and ignores other files.
+        let dir = std::env::temp_dir().join(format!("uas-cache-prune-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let base = std::time::SystemTime::now() - std::time::Duration::from_secs(10_000);
+        for i in 0..10u64 {
+            let p = dir.join(format!("{i:032x}.rs"));
+            std::fs::write(&p, vec![b'x'; 100]).unwrap();
+            let f = std::fs::File::options().append(true).open(&p).unwrap();
+            f.set_modified(base + std::time::Duration::from_secs(i * 100))
+                .unwrap();
+        }
+        std::fs::write(dir.join("keep.txt"), "not ours").unwrap();
+        let old_tmp = dir.join("abc.123.tmp");
+        std::fs::write(&old_tmp, "half").unwrap();
+        std::fs::File::options()
+            .append(true)
+            .open(&old_tmp)
+            .unwrap()
+            .set_modified(base)
+            .unwrap();
+        assert_eq!(prune_cache(&dir, 6, 10_000), 4);
+        let mut left: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        left.sort();
+        let mut want: Vec<String> = (4..10u64).map(|i| format!("{i:032x}.rs")).collect();
+        want.push("keep.txt".into());
+        assert_eq!(left, want, "the six newest, no stale temporary file");
+        // The byte limit: 250 bytes keep two entries of 100.
+        assert_eq!(prune_cache(&dir, 100, 250), 4);
+        // A hit refreshes the entry: the oldest of the two becomes the newest.
+        touch(&dir.join(format!("{:032x}.rs", 8)));
+        assert_eq!(prune_cache(&dir, 1, 10_000), 1);
+        assert!(dir.join(format!("{:032x}.rs", 8)).exists());
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
