@@ -22,6 +22,14 @@
 //! and retrying, for as long as the vehicle is armed and in another mode. No heartbeat from the autopilot within the timeout
 //! trips the link-loss failsafe (the safe mode is still commanded: a link is often lost in one
 //! direction only). Each tick can be written to a trace file ([`crate::trace`]).
+//!
+//! **Link security.** Each link screens its frames before the guard sees them by the policy of
+//! [`GuardConfig::gcs`] / [`GuardConfig::autopilot`] ([`crate::policy`]: MAVLink 2 signing,
+//! allow-lists, rate limits) and signs what it sends when its side has a key. What the
+//! ground-station links dropped since the last tick reaches the bindings as
+//! [`Observation::drops`], the trace as `drops`, and the timeline as one note per link and
+//! second. Received frames wait in a bounded queue ([`GuardConfig::queue`]): when it is full,
+//! ground-station frames are dropped and counted, the autopilot's wait.
 
 // ArduPilot still sends and expects messages that MAVLink has deprecated (SET_MODE,
 // REQUEST_DATA_STREAM, MISSION_ITEM, MISSION_REQUEST, MISSION_SET_CURRENT).
@@ -37,8 +45,10 @@ use mavlink::ardupilotmega::*;
 use serde::{Deserialize, Serialize};
 
 use crate::link::{
-    Endpoint, Frame, Link, LinkCounters, LinkError, LinkEvent, MavHeader, MavMessage, PeerId,
+    Endpoint, Frame, Link, LinkCounters, LinkDrops, LinkError, LinkEvent, LinkOptions, MavHeader,
+    MavMessage, PeerId,
 };
+use crate::policy::{LinkPolicy, Screen, Signer};
 use crate::runner::{Bindings, Failsafe, FailsafeReason, Observation, Runner, Verdict};
 use crate::telemetry::{copter_mode, Telemetry, TelemetryEvent};
 use crate::trace::TraceWriter;
@@ -261,6 +271,19 @@ pub struct GuardConfig {
     pub component_id: u8,
     /// The rate asked for with REQUEST_DATA_STREAM, Hz.
     pub stream_rate_hz: u16,
+    /// What may pass the ground-station links (`[guard.gcs]`): signing, allow-lists, rate
+    /// limits. The default lets everything through at up to 500 frames per second from each
+    /// client ([`LinkPolicy::ground_station`]).
+    pub gcs: LinkPolicy,
+    /// Per ground-station link, in the order of the links: a policy that replaces `gcs` for
+    /// that link (`[[guard.gcs_links]]`).
+    pub gcs_links: Vec<LinkPolicy>,
+    /// What may pass the autopilot link (`[guard.autopilot]`); with a `signing` table the
+    /// guard signs everything it sends to the autopilot and checks what the autopilot signs.
+    pub autopilot: LinkPolicy,
+    /// How many received frames may wait for the guard's loop; beyond that, frames from the
+    /// ground stations are dropped and counted (`queue_full`) while the autopilot's wait.
+    pub queue: usize,
 }
 
 impl Default for GuardConfig {
@@ -277,6 +300,10 @@ impl Default for GuardConfig {
             system_id: 1,
             component_id: 191,
             stream_rate_hz: 4,
+            gcs: LinkPolicy::ground_station(),
+            gcs_links: Vec::new(),
+            autopilot: LinkPolicy::default(),
+            queue: 4096,
         }
     }
 }
@@ -295,8 +322,35 @@ impl GuardConfig {
                 "gcs_heartbeat_timeout_s must be positive".into(),
             ));
         }
+        if self.queue == 0 {
+            return Err(GuardError::Config("queue must be at least 1".into()));
+        }
         Ok(())
     }
+
+    /// The policy of ground-station link `i` (from 0).
+    pub fn gcs_policy(&self, i: usize) -> &LinkPolicy {
+        self.gcs_links.get(i).unwrap_or(&self.gcs)
+    }
+}
+
+/// A link's options from its policy: the screen (none for a policy that drops nothing) and
+/// the signer.
+fn link_options(policy: &LinkPolicy, what: &str, shed: bool) -> Result<LinkOptions, GuardError> {
+    let err = |e: crate::policy::PolicyError| GuardError::Config(format!("{what}: {e}"));
+    Ok(LinkOptions {
+        screen: if policy.is_open() {
+            None
+        } else {
+            Some(Screen::new(policy).map_err(err)?)
+        },
+        signer: match &policy.signing {
+            Some(c) => Some(Signer::from_config(c).map_err(err)?),
+            None => None,
+        },
+        shed_when_full: shed,
+        ..LinkOptions::default()
+    })
 }
 
 /// An error starting the guard.
@@ -424,6 +478,10 @@ pub struct GuardReport {
     pub failsafe: Option<Failsafe>,
     /// Ground-station frames dropped because they did not decode.
     pub undecodable_dropped: u64,
+    /// Ground-station frames dropped by the link policy or as malformed, all links.
+    pub drops: LinkDrops,
+    /// How long the guard's own work took.
+    pub timing: Timing,
     /// Each link's connection string and counters.
     pub links: Vec<(String, LinkCounters)>,
     /// The flown track, one point per tick with a position.
@@ -434,6 +492,42 @@ pub struct GuardReport {
     pub telemetry: Telemetry,
     /// Missions downloaded after the vehicle's mission changed.
     pub downloaded: Vec<DownloadedMission>,
+}
+
+/// How long the guard's own processing took (not the waiting for ticks or the network).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Timing {
+    /// Ticks run (after the vehicle's first heartbeat).
+    pub ticks: u64,
+    /// Mean time of one tick's work (machines, verdicts, forwarding, commands, trace), µs.
+    pub tick_mean_us: f64,
+    /// The longest tick, µs.
+    pub tick_max_us: f64,
+    /// Frames handled by the guard's loop.
+    pub frames: u64,
+    /// Mean time from a frame's cut in the reader thread to the end of its handling in the
+    /// guard's loop (queueing included), µs.
+    pub frame_mean_us: f64,
+    /// The longest such time, µs.
+    pub frame_max_us: f64,
+    /// For each countermeasure or failsafe mode command (first attempt): the guard's own
+    /// processing between the vehicle frame that the deciding tick read last and the command
+    /// written to the autopilot's socket.
+    pub countermeasures: Vec<CountermeasureLatency>,
+}
+
+/// The latency of one countermeasure.
+#[derive(Clone, Debug, Serialize)]
+pub struct CountermeasureLatency {
+    /// The tick that sent the command.
+    pub tick: u64,
+    /// The mode commanded.
+    pub mode: u32,
+    /// Our own processing: the last vehicle frame's cut-to-handled time plus the tick's
+    /// start-to-command-written time, µs.
+    pub own_us: f64,
+    /// From that frame's cut to the command written, waiting for the tick included, ms.
+    pub total_ms: f64,
 }
 
 /// A mission the guard downloaded from the vehicle after it changed (MISSION_CURRENT), with
@@ -478,9 +572,14 @@ pub struct Guard<B: Bindings> {
     gcs: Vec<Link>,
     rx: Receiver<LinkEvent>,
     // Kept so that `rx` never disconnects, even with no links left.
-    _tx: Sender<LinkEvent>,
+    _tx: mpsc::SyncSender<LinkEvent>,
+    // Per ground-station link: its drop counters at the last tick and at the last note.
+    drops_seen: Vec<LinkDrops>,
+    drops_noted: Vec<LinkDrops>,
+    last_drop_note: Option<Instant>,
     telemetry: Telemetry,
     trace: Option<TraceWriter>,
+    tlog: Option<crate::tlog::TlogWriter>,
     notes: Option<Sender<Note>>,
     report: GuardReport,
     start: Instant,
@@ -495,6 +594,11 @@ pub struct Guard<B: Bindings> {
     gcs_heartbeat: Option<Instant>,
     locked: bool,
     download: Option<Download>,
+    // The last autopilot frame: cut, handled.
+    last_ap_frame: Option<(Instant, Instant)>,
+    tick_started: Instant,
+    tick_total: Duration,
+    frame_total: Duration,
 }
 
 impl<B: Bindings> fmt::Debug for Guard<B> {
@@ -526,18 +630,30 @@ impl<B: Bindings> Guard<B> {
                     .into(),
             ));
         }
-        let (tx, rx) = mpsc::channel();
+        let (tx, rx) = mpsc::sync_channel(config.queue);
         let header = MavHeader {
             system_id: config.system_id,
             component_id: config.component_id,
             sequence: 0,
         };
-        let autopilot = Link::open(autopilot, AUTOPILOT, header, tx.clone())?;
+        let ap_options = link_options(&config.autopilot, "[guard.autopilot]", false)?;
+        let gcs_options = (0..gcs.len())
+            .map(|i| {
+                link_options(
+                    config.gcs_policy(i),
+                    &format!("ground-station link {}", i + 1),
+                    true,
+                )
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let autopilot = Link::open_with(autopilot, AUTOPILOT, header, tx.clone(), ap_options)?;
         let gcs = gcs
             .iter()
+            .zip(gcs_options)
             .enumerate()
-            .map(|(i, e)| Link::open(e, i + 1, header, tx.clone()))
+            .map(|(i, (e, o))| Link::open_with(e, i + 1, header, tx.clone(), o))
             .collect::<Result<Vec<_>, _>>()?;
+        let n_gcs = gcs.len();
         Ok(Guard {
             telemetry: Telemetry::new(config.vehicle_system_id),
             config,
@@ -547,7 +663,11 @@ impl<B: Bindings> Guard<B> {
             gcs,
             rx,
             _tx: tx,
+            drops_seen: vec![LinkDrops::default(); n_gcs],
+            drops_noted: vec![LinkDrops::default(); n_gcs],
+            last_drop_note: None,
             trace: None,
+            tlog: None,
             notes: None,
             report: GuardReport::default(),
             start: Instant::now(),
@@ -562,12 +682,24 @@ impl<B: Bindings> Guard<B> {
             gcs_heartbeat: None,
             locked: false,
             download: None,
+            last_ap_frame: None,
+            tick_started: Instant::now(),
+            tick_total: Duration::ZERO,
+            frame_total: Duration::ZERO,
         })
     }
 
     /// Writes one JSON line per tick to this trace.
     pub fn with_trace(mut self, trace: TraceWriter) -> Self {
         self.trace = Some(trace);
+        self
+    }
+
+    /// Records every received frame (autopilot and ground stations), stamped with the
+    /// wall-clock time, to this telemetry log ([`crate::tlog`]; replay it with
+    /// `uas-spec-replay`).
+    pub fn with_tlog(mut self, tlog: crate::tlog::TlogWriter) -> Self {
+        self.tlog = Some(tlog);
         self
     }
 
@@ -648,6 +780,13 @@ impl<B: Bindings> Guard<B> {
             }
         }
         self.report.ticks = self.tick;
+        let tm = &mut self.report.timing;
+        if tm.ticks > 0 {
+            tm.tick_mean_us = self.tick_total.as_secs_f64() * 1e6 / tm.ticks as f64;
+        }
+        if tm.frames > 0 {
+            tm.frame_mean_us = self.frame_total.as_secs_f64() * 1e6 / tm.frames as f64;
+        }
         self.report.failsafe = self.runner.failsafe().cloned();
         self.report.telemetry = self.telemetry.clone();
         let mut links = vec![(
@@ -663,10 +802,16 @@ impl<B: Bindings> Guard<B> {
         if let Some(t) = &mut self.trace {
             t.flush();
         }
+        if let Some(t) = &mut self.tlog {
+            t.flush();
+        }
         self.report
     }
 
     fn on_event(&mut self, ev: LinkEvent) {
+        if let (Some(t), LinkEvent::Frame { frame, .. }) = (&mut self.tlog, &ev) {
+            t.write_now(&frame.raw);
+        }
         match ev {
             LinkEvent::Up { link, peer } => {
                 let name = self.link_name(link);
@@ -679,10 +824,23 @@ impl<B: Bindings> Guard<B> {
                     format!("{name}: peer {peer} gone ({reason})"),
                 );
             }
-            LinkEvent::Frame { link, peer, frame } if link == AUTOPILOT => {
-                self.on_autopilot_frame(frame, peer)
+            LinkEvent::Frame { link, peer, frame } => {
+                let cut = frame.received;
+                if link == AUTOPILOT {
+                    self.on_autopilot_frame(frame, peer);
+                } else {
+                    self.on_gcs_frame(link, peer, frame);
+                }
+                let done = Instant::now();
+                if link == AUTOPILOT {
+                    self.last_ap_frame = Some((cut, done));
+                }
+                let dt = done.saturating_duration_since(cut);
+                let tm = &mut self.report.timing;
+                tm.frames += 1;
+                self.frame_total += dt;
+                tm.frame_max_us = tm.frame_max_us.max(dt.as_secs_f64() * 1e6);
             }
-            LinkEvent::Frame { link, peer, frame } => self.on_gcs_frame(link, peer, frame),
         }
     }
 
@@ -941,14 +1099,28 @@ impl<B: Bindings> Guard<B> {
     }
 
     fn do_tick(&mut self, now: Instant) {
+        self.tick_started = Instant::now();
+        let ran = self.tick_work(now);
+        if ran {
+            let dt = self.tick_started.elapsed();
+            let tm = &mut self.report.timing;
+            tm.ticks += 1;
+            self.tick_total += dt;
+            tm.tick_max_us = tm.tick_max_us.max(dt.as_secs_f64() * 1e6);
+        }
+    }
+
+    /// One tick's work; `false` before the vehicle's first heartbeat (nothing to run).
+    fn tick_work(&mut self, now: Instant) -> bool {
         self.housekeeping(now);
         self.check_links(now);
         self.download_timeout(now);
         // The machines start with the vehicle's first heartbeat: their initial assumptions are
         // about the vehicle's state, which is unknown before. Commands wait for it too.
         if self.telemetry.heartbeats == 0 {
-            return;
+            return false;
         }
+        let drops = self.take_drops(now);
         let held = std::mem::take(&mut self.held);
         let events = std::mem::take(&mut self.events);
         let commands: Vec<Command> = held.iter().map(|h| h.command.clone()).collect();
@@ -960,6 +1132,7 @@ impl<B: Bindings> Guard<B> {
             commands: &commands,
             events: &events,
             in_path: !self.config.observer,
+            drops,
         };
         let vehicle = vehicle_json(&obs);
         let t = self.runner.tick(&obs);
@@ -1025,6 +1198,7 @@ impl<B: Bindings> Guard<B> {
                 vehicle,
                 commands: &commands,
                 events: &events,
+                drops,
                 machines: &t.machines,
                 actions: &t.actions,
                 verdicts: &t.verdicts,
@@ -1032,6 +1206,43 @@ impl<B: Bindings> Guard<B> {
             });
         }
         self.tick += 1;
+        true
+    }
+
+    /// The ground-station drops since the last tick, all links; a note per link with drops at
+    /// most once a second (a flood must not flood the log too).
+    fn take_drops(&mut self, now: Instant) -> LinkDrops {
+        let mut total = LinkDrops::default();
+        let mut per_link = Vec::with_capacity(self.gcs.len());
+        for (i, l) in self.gcs.iter().enumerate() {
+            let d = l.stats().drops();
+            total.add(&d.since(&self.drops_seen[i]));
+            self.drops_seen[i] = d;
+            per_link.push(d);
+        }
+        self.report.drops.add(&total);
+        let due = self
+            .last_drop_note
+            .is_none_or(|t| now.duration_since(t) >= Duration::from_secs(1));
+        if due && self.drops_noted != per_link {
+            self.last_drop_note = Some(now);
+            for (i, d) in per_link.iter().enumerate() {
+                let new = d.since(&self.drops_noted[i]);
+                if !new.is_zero() {
+                    let name = self.link_name(i + 1);
+                    self.note(
+                        NoteKind::Dropped,
+                        format!(
+                            "{name}: dropped {} frames ({})",
+                            new.total(),
+                            new.describe()
+                        ),
+                    );
+                }
+                self.drops_noted[i] = *d;
+            }
+        }
+        total
     }
 
     fn housekeeping(&mut self, now: Instant) {
@@ -1197,6 +1408,25 @@ impl<B: Bindings> Guard<B> {
             ..Default::default()
         });
         let reached = self.autopilot.send(&cmd);
+        let written = Instant::now();
+        let first = self
+            .report
+            .mode_commands
+            .get(record)
+            .is_some_and(|m| m.attempts == 0);
+        if let (true, Some((cut, handled))) = (first, self.last_ap_frame) {
+            let own = handled.saturating_duration_since(cut)
+                + written.saturating_duration_since(self.tick_started);
+            self.report
+                .timing
+                .countermeasures
+                .push(CountermeasureLatency {
+                    tick: self.tick,
+                    mode: req.mode,
+                    own_us: own.as_secs_f64() * 1e6,
+                    total_ms: written.saturating_duration_since(cut).as_secs_f64() * 1e3,
+                });
+        }
         let attempts = match self.report.mode_commands.get_mut(record) {
             Some(m) => {
                 m.attempts += 1;
@@ -1300,6 +1530,8 @@ struct TickLine<'a> {
     vehicle: VehicleLine,
     commands: &'a [Command],
     events: &'a [TelemetryEvent],
+    #[serde(skip_serializing_if = "LinkDrops::is_zero")]
+    drops: LinkDrops,
     machines: &'a serde_json::Value,
     actions: &'a crate::runner::Actions,
     verdicts: &'a [Verdict],

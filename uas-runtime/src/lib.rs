@@ -12,7 +12,8 @@
 //!   specification at compile time.
 //!
 //! The crate is `no_std`; the `std` feature (on by default) is for modules that need the
-//! standard library.
+//! standard library. The `engine` feature adds `replay`: offline forensics, a
+//! recorded telemetry log (`tlog`) replayed through a monitor synthesized at run time.
 #![no_std]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
@@ -29,11 +30,19 @@ pub mod guard;
 #[cfg(feature = "std")]
 pub mod link;
 #[cfg(feature = "std")]
+pub mod policy;
+#[cfg(feature = "engine")]
+pub mod replay;
+#[cfg(feature = "std")]
 pub mod runner;
+#[cfg(feature = "std")]
+pub mod signals;
 #[cfg(feature = "std")]
 pub mod sim;
 #[cfg(feature = "std")]
 pub mod telemetry;
+#[cfg(feature = "std")]
+pub mod tlog;
 #[cfg(feature = "std")]
 pub mod trace;
 #[cfg(feature = "std")]

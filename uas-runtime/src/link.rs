@@ -24,10 +24,12 @@ use std::net::{SocketAddr, TcpListener, TcpStream, ToSocketAddrs, UdpSocket};
 use std::prelude::rust_2021::*;
 use std::str::FromStr;
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, AtomicU8, Ordering};
-use std::sync::mpsc::Sender;
+use std::sync::mpsc::{Sender, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread;
-use std::time::Duration;
+use std::time::{Duration, Instant};
+
+use crate::policy::{DropReason, Screen, Signer};
 
 /// The `mavlink` crate (ardupilotmega dialect), for message and enum types.
 pub use mavlink;
@@ -147,6 +149,8 @@ pub struct Frame {
     pub message: Option<MavMessage>,
     /// The frame as received, for forwarding.
     pub raw: Vec<u8>,
+    /// When the framer cut it (for the guard's latency measurements).
+    pub received: Instant,
 }
 
 /// What a link counts, updated by its reader threads.
@@ -160,6 +164,13 @@ pub struct LinkStats {
     junk_bytes: AtomicU64,
     sent: AtomicU64,
     send_errors: AtomicU64,
+    unsigned: AtomicU64,
+    bad_signature: AtomicU64,
+    replayed: AtomicU64,
+    not_allowed: AtomicU64,
+    rate_limited: AtomicU64,
+    queue_full: AtomicU64,
+    refused_peers: AtomicU64,
 }
 
 /// A snapshot of [`LinkStats`].
@@ -182,12 +193,123 @@ pub struct LinkCounters {
     pub sent: u64,
     /// Sends that failed.
     pub send_errors: u64,
+    /// Frames the link policy dropped: no signature where one is required.
+    pub unsigned: u64,
+    /// Frames the link policy dropped: wrong signature.
+    pub bad_signature: u64,
+    /// Frames the link policy dropped: replayed signature timestamp.
+    pub replayed: u64,
+    /// Frames the link policy dropped: sender or message kind not allowed.
+    pub not_allowed: u64,
+    /// Frames the link policy dropped: over a rate limit.
+    pub rate_limited: u64,
+    /// Frames dropped because the receiver's queue was full.
+    pub queue_full: u64,
+    /// Peers turned away because the link had as many as it allows.
+    pub refused_peers: u64,
+}
+
+/// What the guard's link policy ([`crate::policy`]) dropped on the ground-station links in
+/// one tick: the counters a monitor of the de-authentication and denial-of-service patterns
+/// reads ([`crate::runner::Observation::drops`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct LinkDrops {
+    /// Frames with a valid checksum but no signature where one is required.
+    pub unsigned: u64,
+    /// Signed frames whose signature is wrong (another key, or altered in transit).
+    pub bad_signature: u64,
+    /// Signed frames whose timestamp is not newer than the last one of their stream (replay).
+    pub replayed: u64,
+    /// Frames from a system or component id, or of a message kind, the link does not allow.
+    pub not_allowed: u64,
+    /// Frames over the link's rate or its message kind's rate.
+    pub rate_limited: u64,
+    /// Frames dropped because the guard's queue was full (it cannot keep up).
+    pub queue_full: u64,
+    /// Frames with a bad checksum, header or unknown message id.
+    pub malformed: u64,
+}
+
+impl LinkDrops {
+    /// Whether nothing was dropped.
+    pub fn is_zero(&self) -> bool {
+        self.total() == 0
+    }
+
+    /// All drops.
+    pub fn total(&self) -> u64 {
+        self.unsigned
+            + self.bad_signature
+            + self.replayed
+            + self.not_allowed
+            + self.rate_limited
+            + self.queue_full
+            + self.malformed
+    }
 }
 
 impl LinkCounters {
     /// Malformed frames: dropped before delivery (checksum, header or unknown id).
     pub fn malformed(&self) -> u64 {
         self.bad_crc + self.bad_header + self.unknown_id
+    }
+
+    /// The drops, as a monitor reads them.
+    pub fn drops(&self) -> LinkDrops {
+        LinkDrops {
+            unsigned: self.unsigned,
+            bad_signature: self.bad_signature,
+            replayed: self.replayed,
+            not_allowed: self.not_allowed,
+            rate_limited: self.rate_limited,
+            queue_full: self.queue_full,
+            malformed: self.malformed(),
+        }
+    }
+}
+
+impl LinkDrops {
+    /// The drops in `self` that are not in `earlier` (counter by counter).
+    pub fn since(&self, earlier: &LinkDrops) -> LinkDrops {
+        LinkDrops {
+            unsigned: self.unsigned.saturating_sub(earlier.unsigned),
+            bad_signature: self.bad_signature.saturating_sub(earlier.bad_signature),
+            replayed: self.replayed.saturating_sub(earlier.replayed),
+            not_allowed: self.not_allowed.saturating_sub(earlier.not_allowed),
+            rate_limited: self.rate_limited.saturating_sub(earlier.rate_limited),
+            queue_full: self.queue_full.saturating_sub(earlier.queue_full),
+            malformed: self.malformed.saturating_sub(earlier.malformed),
+        }
+    }
+
+    /// Counter by counter sum.
+    pub fn add(&mut self, o: &LinkDrops) {
+        self.unsigned += o.unsigned;
+        self.bad_signature += o.bad_signature;
+        self.replayed += o.replayed;
+        self.not_allowed += o.not_allowed;
+        self.rate_limited += o.rate_limited;
+        self.queue_full += o.queue_full;
+        self.malformed += o.malformed;
+    }
+
+    /// The non-zero counters as `name count` pairs, for a log line.
+    pub fn describe(&self) -> String {
+        let parts = [
+            ("unsigned", self.unsigned),
+            ("bad signature", self.bad_signature),
+            ("replayed", self.replayed),
+            ("not allowed", self.not_allowed),
+            ("over rate", self.rate_limited),
+            ("queue full", self.queue_full),
+            ("malformed", self.malformed),
+        ];
+        parts
+            .iter()
+            .filter(|(_, n)| *n > 0)
+            .map(|(k, n)| format!("{n} {k}"))
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 }
 
@@ -204,7 +326,27 @@ impl LinkStats {
             junk_bytes: g(&self.junk_bytes),
             sent: g(&self.sent),
             send_errors: g(&self.send_errors),
+            unsigned: g(&self.unsigned),
+            bad_signature: g(&self.bad_signature),
+            replayed: g(&self.replayed),
+            not_allowed: g(&self.not_allowed),
+            rate_limited: g(&self.rate_limited),
+            queue_full: g(&self.queue_full),
+            refused_peers: g(&self.refused_peers),
         }
+    }
+
+    fn count_drop(&self, r: DropReason) {
+        let c = match r {
+            DropReason::Unsigned => &self.unsigned,
+            DropReason::BadSignature => &self.bad_signature,
+            DropReason::Replayed => &self.replayed,
+            DropReason::SystemNotAllowed
+            | DropReason::ComponentNotAllowed
+            | DropReason::MessageNotAllowed => &self.not_allowed,
+            DropReason::RateLimited | DropReason::MessageRateLimited => &self.rate_limited,
+        };
+        bump(c, 1);
     }
 }
 
@@ -323,6 +465,7 @@ impl Framer {
                 msg_id: id,
                 message,
                 raw: b[..total].to_vec(),
+                received: Instant::now(),
             },
             total,
         )
@@ -398,6 +541,80 @@ pub enum LinkEvent {
     },
 }
 
+/// Where a link delivers its events: an unbounded channel, or a bounded one whose fullness
+/// the link handles by [`LinkOptions::shed_when_full`].
+#[derive(Debug, Clone)]
+pub enum EventSender {
+    /// `std::sync::mpsc::channel`.
+    Unbounded(Sender<LinkEvent>),
+    /// `std::sync::mpsc::sync_channel`.
+    Bounded(SyncSender<LinkEvent>),
+}
+
+impl From<Sender<LinkEvent>> for EventSender {
+    fn from(s: Sender<LinkEvent>) -> Self {
+        EventSender::Unbounded(s)
+    }
+}
+
+impl From<SyncSender<LinkEvent>> for EventSender {
+    fn from(s: SyncSender<LinkEvent>) -> Self {
+        EventSender::Bounded(s)
+    }
+}
+
+/// Why an event was not delivered.
+enum Undelivered {
+    /// The receiver is gone.
+    Gone,
+    /// The queue was full and the link sheds.
+    Full,
+}
+
+impl EventSender {
+    fn send(&self, ev: LinkEvent, shed: bool) -> Result<(), Undelivered> {
+        match self {
+            EventSender::Unbounded(s) => s.send(ev).map_err(|_| Undelivered::Gone),
+            EventSender::Bounded(s) if shed => s.try_send(ev).map_err(|e| match e {
+                TrySendError::Full(_) => Undelivered::Full,
+                TrySendError::Disconnected(_) => Undelivered::Gone,
+            }),
+            EventSender::Bounded(s) => s.send(ev).map_err(|_| Undelivered::Gone),
+        }
+    }
+}
+
+/// What a link does beyond framing: the policy it screens received frames with, the key it
+/// signs sent frames with, and its limits.
+#[derive(Debug)]
+pub struct LinkOptions {
+    /// Run on every frame with a valid checksum; a frame it refuses is dropped and counted.
+    pub screen: Option<Screen>,
+    /// Signs every frame the link sends (its own messages and forwarded frames).
+    pub signer: Option<Signer>,
+    /// With a bounded channel: drop a frame (counted as `queue_full`) when the channel is full,
+    /// instead of waiting. For links whose peers must not be able to slow the receiver down.
+    pub shed_when_full: bool,
+    /// Server links (`tcpin`, `udpin`): at most this many peers at once; more are turned away
+    /// and counted (`refused_peers`).
+    pub max_peers: usize,
+}
+
+impl Default for LinkOptions {
+    fn default() -> Self {
+        LinkOptions {
+            screen: None,
+            signer: None,
+            shed_when_full: false,
+            max_peers: 32,
+        }
+    }
+}
+
+/// How long a write to a TCP peer may block before the peer is dropped: a peer that stops
+/// reading must not stop the guard.
+const WRITE_TIMEOUT: Duration = Duration::from_millis(100);
+
 /// How a link writes to one peer.
 enum Writer {
     Tcp(TcpStream),
@@ -424,6 +641,10 @@ struct Shared {
     next_peer: AtomicU32,
     seq: AtomicU8,
     header: MavHeader,
+    screen: Option<Mutex<Screen>>,
+    signer: Option<Mutex<Signer>>,
+    shed: bool,
+    max_peers: usize,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -432,29 +653,72 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 }
 
 impl Shared {
-    fn add_peer(&self, w: Writer, tx: &Sender<LinkEvent>) -> PeerId {
+    fn add_peer(&self, w: Writer, tx: &EventSender) -> PeerId {
         let id = self.next_peer.fetch_add(1, Ordering::Relaxed);
         lock(&self.peers).insert(id, w);
-        let _ = tx.send(LinkEvent::Up {
-            link: self.index,
-            peer: id,
-        });
+        let _ = tx.send(
+            LinkEvent::Up {
+                link: self.index,
+                peer: id,
+            },
+            false,
+        );
         id
     }
 
-    fn drop_peer(&self, peer: PeerId, reason: String, tx: &Sender<LinkEvent>) {
+    fn drop_peer(&self, peer: PeerId, reason: String, tx: &EventSender) {
+        if let Some(screen) = &self.screen {
+            lock(screen).forget(peer);
+        }
         if lock(&self.peers).remove(&peer).is_some() {
             tracing::info!(link = %self.endpoint, peer, %reason, "peer down");
-            let _ = tx.send(LinkEvent::Down {
-                link: self.index,
-                peer,
-                reason,
-            });
+            let _ = tx.send(
+                LinkEvent::Down {
+                    link: self.index,
+                    peer,
+                    reason,
+                },
+                false,
+            );
+        }
+    }
+
+    /// Screens a frame and hands it on; `false` when nobody listens any more.
+    fn deliver(&self, peer: PeerId, frame: Frame, tx: &EventSender) -> bool {
+        if let Some(screen) = &self.screen {
+            if let Err(r) = lock(screen).admit(&frame, peer, Instant::now()) {
+                self.stats.count_drop(r);
+                tracing::trace!(link = %self.endpoint, peer, msg_id = frame.msg_id, reason = %r, "frame dropped");
+                return true;
+            }
+        }
+        let ev = LinkEvent::Frame {
+            link: self.index,
+            peer,
+            frame,
+        };
+        match tx.send(ev, self.shed) {
+            Ok(()) => true,
+            Err(Undelivered::Full) => {
+                bump(&self.stats.queue_full, 1);
+                true
+            }
+            Err(Undelivered::Gone) => false,
+        }
+    }
+
+    /// Whether a server link may take one more peer (counts the refusal if not).
+    fn room_for_peer(&self) -> bool {
+        if lock(&self.peers).len() < self.max_peers {
+            true
+        } else {
+            bump(&self.stats.refused_peers, 1);
+            false
         }
     }
 
     /// Reads from `r` until the stop flag, an error or the end, delivering frames.
-    fn pump(&self, peer: PeerId, r: &mut dyn Read, tx: &Sender<LinkEvent>) -> String {
+    fn pump(&self, peer: PeerId, r: &mut dyn Read, tx: &EventSender) -> String {
         let mut framer = Framer::new(self.stats.clone());
         let mut buf = [0u8; 4096];
         while !self.stop.load(Ordering::Relaxed) {
@@ -463,12 +727,7 @@ impl Shared {
                 Ok(n) => {
                     framer.push(&buf[..n]);
                     while let Some(frame) = framer.next_frame() {
-                        let ev = LinkEvent::Frame {
-                            link: self.index,
-                            peer,
-                            frame,
-                        };
-                        if tx.send(ev).is_err() {
+                        if !self.deliver(peer, frame, tx) {
                             return "nobody listens".to_string();
                         }
                     }
@@ -512,8 +771,20 @@ impl Link {
         endpoint: &Endpoint,
         index: usize,
         header: MavHeader,
-        tx: Sender<LinkEvent>,
+        tx: impl Into<EventSender>,
     ) -> Result<Link, LinkError> {
+        Link::open_with(endpoint, index, header, tx, LinkOptions::default())
+    }
+
+    /// [`Link::open`] with a policy, a signer and limits.
+    pub fn open_with(
+        endpoint: &Endpoint,
+        index: usize,
+        header: MavHeader,
+        tx: impl Into<EventSender>,
+        options: LinkOptions,
+    ) -> Result<Link, LinkError> {
+        let tx: EventSender = tx.into();
         let shared = Arc::new(Shared {
             index,
             endpoint: endpoint.clone(),
@@ -523,6 +794,10 @@ impl Link {
             next_peer: AtomicU32::new(0),
             seq: AtomicU8::new(0),
             header,
+            screen: options.screen.map(Mutex::new),
+            signer: options.signer.map(Mutex::new),
+            shed: options.shed_when_full,
+            max_peers: options.max_peers.max(1),
         });
         let io_err = |what: &str| {
             let what = format!("{what} {endpoint}");
@@ -641,8 +916,21 @@ impl Link {
         encode(header, msg)
     }
 
-    /// Sends bytes as they are (a forwarded frame) to every peer. Returns how many it reached.
+    /// With a signer: `bytes` signed (bytes that are not a frame go as they are).
+    fn signed<'b>(&self, bytes: &'b [u8]) -> std::borrow::Cow<'b, [u8]> {
+        match &self.shared.signer {
+            Some(s) => match lock(s).sign(bytes) {
+                Some(v) => std::borrow::Cow::Owned(v),
+                None => std::borrow::Cow::Borrowed(bytes),
+            },
+            None => std::borrow::Cow::Borrowed(bytes),
+        }
+    }
+
+    /// Sends a frame (a forwarded one) to every peer, as it is or, on a link that signs,
+    /// signed with the link's key. Returns how many peers it reached.
     pub fn send_raw(&self, bytes: &[u8]) -> usize {
+        let bytes = &*self.signed(bytes);
         let mut peers = lock(&self.shared.peers);
         let mut reached = 0;
         let mut dead = Vec::new();
@@ -671,6 +959,7 @@ impl Link {
 
     /// Sends bytes as they are to one peer.
     pub fn send_raw_to(&self, peer: PeerId, bytes: &[u8]) -> bool {
+        let bytes = &*self.signed(bytes);
         let mut peers = lock(&self.shared.peers);
         let ok = match peers.get_mut(&peer) {
             Some(w) => w.write(bytes).is_ok(),
@@ -710,7 +999,7 @@ fn resolve(addr: &str) -> Result<SocketAddr, LinkError> {
         .ok_or_else(|| LinkError::Address(format!("`{addr}` resolves to nothing")))
 }
 
-fn tcp_client(s: Arc<Shared>, addr: SocketAddr, first: TcpStream, tx: Sender<LinkEvent>) {
+fn tcp_client(s: Arc<Shared>, addr: SocketAddr, first: TcpStream, tx: EventSender) {
     let mut stream = Some(first);
     while !s.stop.load(Ordering::Relaxed) {
         let st = match stream.take() {
@@ -724,7 +1013,9 @@ fn tcp_client(s: Arc<Shared>, addr: SocketAddr, first: TcpStream, tx: Sender<Lin
             },
         };
         let _ = st.set_nodelay(true);
-        if st.set_read_timeout(Some(POLL)).is_err() {
+        if st.set_read_timeout(Some(POLL)).is_err()
+            || st.set_write_timeout(Some(WRITE_TIMEOUT)).is_err()
+        {
             continue;
         }
         let Ok(w) = st.try_clone() else { continue };
@@ -735,13 +1026,19 @@ fn tcp_client(s: Arc<Shared>, addr: SocketAddr, first: TcpStream, tx: Sender<Lin
     }
 }
 
-fn tcp_server(s: Arc<Shared>, listener: TcpListener, tx: Sender<LinkEvent>) {
+fn tcp_server(s: Arc<Shared>, listener: TcpListener, tx: EventSender) {
     while !s.stop.load(Ordering::Relaxed) {
         match listener.accept() {
             Ok((st, from)) => {
+                if !s.room_for_peer() {
+                    tracing::warn!(link = %s.endpoint, %from, "client turned away: too many peers");
+                    continue;
+                }
                 let _ = st.set_nodelay(true);
                 let _ = st.set_nonblocking(false);
-                if st.set_read_timeout(Some(POLL)).is_err() {
+                if st.set_read_timeout(Some(POLL)).is_err()
+                    || st.set_write_timeout(Some(WRITE_TIMEOUT)).is_err()
+                {
                     continue;
                 }
                 let Ok(w) = st.try_clone() else { continue };
@@ -771,7 +1068,7 @@ fn tcp_server(s: Arc<Shared>, listener: TcpListener, tx: Sender<LinkEvent>) {
     }
 }
 
-fn udp_reader(s: Arc<Shared>, sock: Arc<UdpSocket>, inbound: bool, tx: Sender<LinkEvent>) {
+fn udp_reader(s: Arc<Shared>, sock: Arc<UdpSocket>, inbound: bool, tx: EventSender) {
     let mut framers: HashMap<SocketAddr, (PeerId, Framer)> = HashMap::new();
     let mut buf = [0u8; 65536];
     while !s.stop.load(Ordering::Relaxed) {
@@ -793,6 +1090,11 @@ fn udp_reader(s: Arc<Shared>, sock: Arc<UdpSocket>, inbound: bool, tx: Sender<Li
                 continue;
             }
         };
+        if !framers.contains_key(&from) && framers.len() >= s.max_peers {
+            // A flood from many (possibly spoofed) source addresses: no state for new ones.
+            bump(&s.stats.refused_peers, 1);
+            continue;
+        }
         let (peer, framer) = framers.entry(from).or_insert_with(|| {
             let peer = if inbound {
                 s.add_peer(Writer::Udp(sock.clone(), from), &tx)
@@ -803,11 +1105,7 @@ fn udp_reader(s: Arc<Shared>, sock: Arc<UdpSocket>, inbound: bool, tx: Sender<Li
         });
         framer.push(&buf[..n]);
         while let Some(frame) = framer.next_frame() {
-            let _ = tx.send(LinkEvent::Frame {
-                link: s.index,
-                peer: *peer,
-                frame,
-            });
+            s.deliver(*peer, frame, &tx);
         }
     }
 }

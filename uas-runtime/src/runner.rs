@@ -49,6 +49,10 @@ pub struct Observation<'a> {
     /// `true` in guard mode (in the path, commands visible and deniable), `false` for an
     /// observer.
     pub in_path: bool,
+    /// Frames the link policy dropped on the ground-station links since the last tick
+    /// (unsigned, replayed, not allowed, over a rate, ...): what a monitor of the
+    /// de-authentication and denial-of-service patterns counts. Zero for an observer.
+    pub drops: crate::link::LinkDrops,
 }
 
 impl Observation<'_> {

@@ -48,8 +48,10 @@ fn options(observer: bool) -> scenario::Options {
         with_attack: true,
         observer,
         trace: None,
+        tlog: None,
         limit: Duration::from_secs(120),
         speedup: Some(8.0),
+        flood: None,
     }
 }
 

@@ -112,6 +112,7 @@ fn tick(r: &mut Runner<B>, t: u64, commands: &[Command]) -> uas_runtime::runner:
         commands,
         events: &[],
         in_path: true,
+        drops: Default::default(),
     };
     r.tick(&obs)
 }

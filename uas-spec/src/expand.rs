@@ -218,13 +218,12 @@ pub fn prune_cache(dir: &Path, max_entries: usize, max_bytes: u64) -> usize {
         let modified = meta.modified().unwrap_or(std::time::UNIX_EPOCH);
         match path.extension().and_then(|x| x.to_str()) {
             Some("rs") => entries.push((modified, meta.len(), path)),
-            Some("tmp") => {
+            Some("tmp")
                 if now
                     .duration_since(modified)
-                    .is_ok_and(|age| age.as_secs() > 3600)
-                {
-                    let _ = std::fs::remove_file(&path);
-                }
+                    .is_ok_and(|age| age.as_secs() > 3600) =>
+            {
+                let _ = std::fs::remove_file(&path);
             }
             _ => {}
         }
@@ -233,7 +232,7 @@ pub fn prune_cache(dir: &Path, max_entries: usize, max_bytes: u64) -> usize {
         return 0;
     }
     // Newest first; keep while within both limits.
-    entries.sort_by(|a, b| b.0.cmp(&a.0));
+    entries.sort_by_key(|e| std::cmp::Reverse(e.0));
     let mut kept = 0usize;
     let mut bytes = 0u64;
     let mut removed = 0;

@@ -1,4 +1,5 @@
-//! The `uas-spec` command-line tool: check, synthesize, export and benchmark GR(1) specs.
+//! The `uas-spec` command-line tool: check, synthesize, export and benchmark GR(1) specs;
+//! `replay` runs `uas-spec-replay` (offline forensics, in `uas-runtime`).
 //!
 //! Exit codes: 0 realizable (or success), 1 unrealizable, 2 bad input or failure, 130
 //! interrupted.
@@ -134,6 +135,17 @@ enum Cmd {
     },
     /// Time realizability and strategy extraction on the AMBA and GenBuf ladders or on files.
     Bench(BenchArgs),
+    /// Replay a telemetry log (.tlog) through a monitor: its alarms and their times.
+    ///
+    /// Runs `uas-spec-replay` (next to this program, or on PATH) with the same arguments;
+    /// `uas-spec replay --help` shows them (docs/forensics.md).
+    #[command(disable_help_flag = true)]
+    Replay {
+        /// The arguments of `uas-spec-replay`: `FLIGHT.tlog --monitor SPEC [--bind VAR=SIGNAL]..
+        /// [--zones FILE] [--hz N] [--svg OUT] [--json] [--signals]`.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true, num_args = 0..)]
+        args: Vec<std::ffi::OsString>,
+    },
     /// Print a generated benchmark spec.
     Generate {
         /// `amba` or `genbuf`.
@@ -233,6 +245,7 @@ fn real_main() -> u8 {
         } => cmd_synth(&common, strategy_json, dot, max_states, !no_minimize),
         Cmd::Export { common, to, output } => cmd_export(&common, &to, output),
         Cmd::Bench(b) => cmd_bench(&b),
+        Cmd::Replay { args } => cmd_replay(&args),
         Cmd::Generate { family, n, to } => {
             say_raw!("{}", generate(&family, n, &to));
             Ok(0)
@@ -694,6 +707,46 @@ fn cmd_export(c: &Common, to: &str, output: Option<PathBuf>) -> Result<u8, Failu
         None => say_raw!("{text}"),
     }
     Ok(0)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Replay (offline forensics)
+
+/// The `uas-spec-replay` binary: next to this program (both are built into
+/// `target/<profile>/`), else on PATH.
+fn find_replay_binary() -> Option<PathBuf> {
+    let name = format!("uas-spec-replay{}", std::env::consts::EXE_SUFFIX);
+    let beside = std::env::current_exe()
+        .ok()
+        .and_then(|e| e.parent().map(|d| d.join(&name)))
+        .filter(|p| p.is_file());
+    beside.or_else(|| {
+        std::env::split_paths(&std::env::var_os("PATH")?)
+            .map(|d| d.join(&name))
+            .find(|p| p.is_file())
+    })
+}
+
+/// `uas-spec replay ARGS`: runs `uas-spec-replay ARGS` and returns its exit code. The engine
+/// cannot depend on the runtime (the runtime's `gr1!` macro depends on the engine), so the
+/// replay lives in `uas-runtime` and this command delegates, as git does to `git-*`.
+fn cmd_replay(args: &[std::ffi::OsString]) -> Result<u8, Failure> {
+    let Some(bin) = find_replay_binary() else {
+        return Err(Failure(
+            "error: `uas-spec replay` runs `uas-spec-replay`, which is neither next to this program nor on PATH; \
+             build it with `cargo build --release -p uas-runtime --features engine --bin uas-spec-replay`"
+                .into(),
+        ));
+    };
+    let status = std::process::Command::new(&bin)
+        .args(args)
+        .status()
+        .map_err(|e| Failure(format!("{}: error: cannot run: {e}", bin.display())))?;
+    Ok(match status.code() {
+        Some(c) => c.clamp(0, 255) as u8,
+        // Killed by a signal (Ctrl-C included).
+        None => 130,
+    })
 }
 
 // ---------------------------------------------------------------------------------------------

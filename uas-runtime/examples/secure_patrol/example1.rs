@@ -1,7 +1,8 @@
 //! The paper's Example 1 on MAVLink: the repaired actuator and the monitor from
 //! `examples/specs/`, synthesized by `gr1!`, and what their variables mean on an ArduCopter.
 //!
-//! Monitor inputs (telemetry is the actuator's state as the vehicle reports it):
+//! Monitor inputs (telemetry is the actuator's state as the vehicle reports it), each a signal
+//! of `uas_runtime::signals` (`armed`, `mode_auto`, `wp_clear_cmd`, `new_wp`, `in_nofly`):
 //! * `act_armed`: HEARTBEAT armed flag; `act_mode_auto`: HEARTBEAT custom mode AUTO;
 //! * `wp_clear_cmd`: a MISSION_CLEAR_ALL from the ground-station side this tick, or an upload
 //!   (MISSION_COUNT) while armed, or a mission replaced under the vehicle while armed (the
@@ -26,6 +27,7 @@
 use serde_json::json;
 use uas_runtime::guard::Command;
 use uas_runtime::runner::{Actions, Bindings, ModeRequest, Observation, Verdict};
+use uas_runtime::signals;
 use uas_runtime::telemetry::copter_mode;
 
 uas_runtime::gr1!(file = "../examples/specs/example1_actuator.gr1");
@@ -51,19 +53,15 @@ impl Bindings for Example1 {
     type Monitor = Monitor;
     type Actuator = Actuator;
 
+    /// The monitor's inputs are signals of the catalogue ([`uas_runtime::signals`]), so that
+    /// `uas-spec-replay --bind` reads a recorded flight the same way.
     fn monitor_inputs(&mut self, obs: &Observation<'_>) -> monitor::Inputs {
-        let t = obs.telemetry;
-        let has = |f: fn(&Command) -> bool| obs.commands.iter().any(f);
-        let clear = has(|c| matches!(c, Command::MissionClear));
-        let upload = has(|c| matches!(c, Command::MissionUpload { .. }));
-        let item = has(|c| matches!(c, Command::MissionItem { .. }));
-        let replaced = t.armed && obs.mission_changed();
         monitor::Inputs {
-            act_armed: t.armed,
-            act_mode_auto: t.mode == Some(copter_mode::AUTO),
-            wp_clear_cmd: clear || (upload && t.armed) || replaced,
-            new_wp: upload || item || replaced,
-            nofly_zone: obs.in_nofly(),
+            act_armed: signals::armed(obs),
+            act_mode_auto: signals::mode_is(obs, copter_mode::AUTO),
+            wp_clear_cmd: signals::wp_clear_cmd(obs),
+            new_wp: signals::new_wp(obs),
+            nofly_zone: signals::in_nofly(obs),
         }
     }
 

@@ -38,7 +38,11 @@ usage: secure_patrol [OPTIONS]
   --config FILE    zones, no-fly area, patrol, attack, guard and sim settings
                    (default examples/secure_patrol.toml)
   --out DIR        where the trace and the SVG go (default target/secure_patrol)
+  --tlog FILE      also record every frame the guard receives as a telemetry log (MAVProxy's
+                   .tlog format; replay it with uas-spec-replay)
   --speedup X      simulated seconds per second (default from the config)
+  --flood RATE     also flood the guard's ground-station link with RATE frames per second
+                   from a third client (a denial-of-service attempt; e.g. 100000)
   --duration S     stop after S seconds at the latest (default 300)
   -v, -vv          logs on stderr (info, debug)
   -h, --help       this text
@@ -52,6 +56,8 @@ fn main() -> ExitCode {
     let (mut connect, mut gcs, mut attack) = (None, None, None);
     let (mut with_attack, mut observer, mut verbose) = (true, false, 0u8);
     let mut speedup = None;
+    let mut tlog = None;
+    let mut flood = None;
     let mut duration = 300.0;
     let mut args = std::env::args().skip(1);
     let parse_ep = |s: Option<String>, flag: &str| -> Result<Endpoint, String> {
@@ -68,12 +74,23 @@ fn main() -> ExitCode {
                 "--observer" => observer = true,
                 "--config" => config = PathBuf::from(args.next().ok_or("--config needs a file")?),
                 "--out" => out = PathBuf::from(args.next().ok_or("--out needs a directory")?),
+                "--tlog" => tlog = Some(PathBuf::from(args.next().ok_or("--tlog needs a file")?)),
                 "--speedup" => {
                     let v = args.next().ok_or("--speedup needs a number")?;
                     speedup = Some(
                         v.parse::<f64>()
                             .map_err(|_| format!("--speedup: `{v}` is not a number"))?,
                     );
+                }
+                "--flood" => {
+                    let v = args.next().ok_or("--flood needs frames per second")?;
+                    let r = v
+                        .parse::<f64>()
+                        .map_err(|_| format!("--flood: `{v}` is not a number"))?;
+                    if !(1.0..=1e7).contains(&r) {
+                        return Err("--flood must be between 1 and 10000000".into());
+                    }
+                    flood = Some(r);
                 }
                 "--duration" => {
                     let v = args.next().ok_or("--duration needs seconds")?;
@@ -126,8 +143,10 @@ fn main() -> ExitCode {
         with_attack,
         observer,
         trace: Some(trace.clone()),
+        tlog: tlog.clone(),
         limit: Duration::from_secs_f64(duration),
         speedup,
+        flood,
     };
     println!(
         "secure patrol: Example 1 monitor + actuator as {} ({})",
@@ -201,6 +220,11 @@ fn main() -> ExitCode {
             c.malformed(),
             c.undecodable
         );
+        let mut policy = c.drops();
+        policy.malformed = 0;
+        if !policy.is_zero() {
+            println!("    dropped by the link policy: {}", policy.describe());
+        }
     }
     if let Err(e) = svg::write(&svg_path, &cfg.zone_map(), &o) {
         eprintln!("secure_patrol: {}: {e}", svg_path.display());
@@ -208,6 +232,9 @@ fn main() -> ExitCode {
         println!("  track: {}", svg_path.display());
     }
     println!("  trace: {}", trace.display());
+    if let Some(t) = &tlog {
+        println!("  telemetry log: {}", t.display());
+    }
     let detected = !r.alarms.is_empty();
     let rtl = r
         .mode_commands

@@ -17,6 +17,7 @@ use uas_runtime::link::mavlink::ardupilotmega::{MavCmd, MavMissionResult, MavRes
 use uas_runtime::link::Endpoint;
 use uas_runtime::sim::{SimConfig, SimHandle, SimState};
 use uas_runtime::telemetry::copter_mode;
+use uas_runtime::tlog::TlogWriter;
 use uas_runtime::trace::TraceWriter;
 use uas_runtime::zones::{Zone, ZoneMap};
 
@@ -108,10 +109,16 @@ pub struct Options {
     pub observer: bool,
     /// Where the trace goes.
     pub trace: Option<PathBuf>,
+    /// Where the telemetry log of the guard's received frames goes (`--tlog`).
+    pub tlog: Option<PathBuf>,
     /// Stop after this long at the latest.
     pub limit: Duration,
     /// Override the simulated vehicle's speed-up.
     pub speedup: Option<f64>,
+    /// Flood the guard's ground-station link with this many frames per second from a third
+    /// client (`--flood`): heartbeats and parameter reads with the ground station's own ids,
+    /// every tenth frame with a broken checksum, and junk bytes in between.
+    pub flood: Option<f64>,
 }
 
 /// One line of the timeline.
@@ -140,6 +147,74 @@ pub struct Outcome {
     pub ended_home: bool,
     /// Whether the ground station's patrol went as planned.
     pub patrol_ok: bool,
+    /// Frames the flooder wrote (0 without `flood`).
+    pub flood_sent: u64,
+}
+
+/// Writes `rate` frames per second to `ep` until `stop`; returns how many it wrote.
+fn flood(ep: &Endpoint, rate: f64, stop: &AtomicBool) -> u64 {
+    use std::io::Write;
+    use uas_runtime::link::mavlink::ardupilotmega::{
+        MavAutopilot, MavModeFlag, MavState, MavType, HEARTBEAT_DATA, PARAM_REQUEST_READ_DATA,
+    };
+    use uas_runtime::link::{encode, MavHeader, MavMessage};
+    let Endpoint::TcpOut(addr) = ep else {
+        return 0;
+    };
+    let Ok(mut sock) = std::net::TcpStream::connect(addr) else {
+        return 0;
+    };
+    let _ = sock.set_write_timeout(Some(Duration::from_millis(50)));
+    let mut batch = Vec::new();
+    let per_ms = (rate / 1000.0).max(1.0) as usize;
+    for i in 0..per_ms {
+        let header = MavHeader {
+            system_id: 255,
+            component_id: 190,
+            sequence: i as u8,
+        };
+        let msg = if i % 2 == 0 {
+            MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+                custom_mode: 0,
+                mavtype: MavType::MAV_TYPE_GCS,
+                autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
+                base_mode: MavModeFlag::empty(),
+                system_status: MavState::MAV_STATE_ACTIVE,
+                mavlink_version: 3,
+            })
+        } else {
+            MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+                param_index: -1,
+                target_system: 1,
+                target_component: 1,
+                param_id: (*b"FLOOD_TEST\0\0\0\0\0\0").into(),
+            })
+        };
+        let mut f = encode(header, &msg);
+        if i % 10 == 9 {
+            let n = f.len();
+            f[n - 1] ^= 0x55;
+        }
+        batch.extend_from_slice(&f);
+        if i % 25 == 0 {
+            batch.extend_from_slice(&[0x00, 0x13, 0x37, 0xFD]);
+        }
+    }
+    let start = Instant::now();
+    let mut sent = 0u64;
+    let mut ms = 0u64;
+    while !stop.load(Ordering::Relaxed) {
+        if sock.write_all(&batch).is_err() {
+            continue;
+        }
+        sent += per_ms as u64;
+        ms += 1;
+        let due = start + Duration::from_millis(ms);
+        if let Some(wait) = due.checked_duration_since(Instant::now()) {
+            thread::sleep(wait);
+        }
+    }
+    sent
 }
 
 fn say(tx: &Sender<Line>, start: Instant, who: &'static str, text: String) {
@@ -235,6 +310,10 @@ pub fn run(opts: Options, lines: Sender<Line>) -> Result<Outcome, String> {
         guard =
             guard.with_trace(TraceWriter::create(p).map_err(|e| format!("{}: {e}", p.display()))?);
     }
+    if let Some(p) = &opts.tlog {
+        guard =
+            guard.with_tlog(TlogWriter::create(p).map_err(|e| format!("{}: {e}", p.display()))?);
+    }
     // Where the ground station and the spoofer reach the guard.
     let gcs_ep = match (&gcs_listen, gcs_direct) {
         (Some(l), _) => reach(l, guard.gcs_addr(0))
@@ -252,6 +331,19 @@ pub fn run(opts: Options, lines: Sender<Line>) -> Result<Outcome, String> {
     let limit = opts.limit;
     let g_stop = stop.clone();
     let guard_thread = thread::spawn(move || guard.run(&g_stop, Some(limit)));
+    let flood_thread = match (opts.flood, &spoof_ep) {
+        (Some(rate), Some(ep)) => {
+            let (ep, st) = (ep.clone(), stop.clone());
+            say(
+                &lines,
+                start,
+                "attacker",
+                format!("flooding the ground-station link with {rate:.0} frames/s"),
+            );
+            Some(thread::spawn(move || flood(&ep, rate, &st)))
+        }
+        _ => None,
+    };
     // Guard notes go to the timeline.
     let (l2, s2) = (lines.clone(), start);
     let alarm_seen = Arc::new(AtomicBool::new(false));
@@ -508,6 +600,7 @@ pub fn run(opts: Options, lines: Sender<Line>) -> Result<Outcome, String> {
     let patrol_ok = gcs_thread.join().unwrap_or(false);
     let (attack_at, spoofed) = attack_thread.join().unwrap_or((None, Vec::new()));
     let _ = notes_thread.join();
+    let flood_sent = flood_thread.map_or(0, |t| t.join().unwrap_or(0));
     let sim_state = sim.as_ref().map(|s| s.state());
     let ended_home = {
         let t = &report.telemetry;
@@ -530,5 +623,6 @@ pub fn run(opts: Options, lines: Sender<Line>) -> Result<Outcome, String> {
         spoofed,
         ended_home,
         patrol_ok,
+        flood_sent,
     })
 }
