@@ -294,14 +294,25 @@ impl Encoder<'_> {
         }
     }
 
-    fn check(&self, b: Bdd) -> Result<Bdd, EncodeError> {
-        if b.size() > self.limit {
-            Err(EncodeError::NodeLimit(NodeLimitExceeded {
-                limit: self.limit,
-            }))
-        } else {
-            Ok(b)
-        }
+    /// `op(a, b)`, failing as soon as the result would pass the node limit (a bad variable
+    /// order can make one operation exponential: `x[i]` over 40 booleans with `i` below them).
+    fn op(
+        &self,
+        a: &Bdd,
+        b: &Bdd,
+        op: fn(Option<bool>, Option<bool>) -> Option<bool>,
+    ) -> Result<Bdd, EncodeError> {
+        Bdd::binary_op_with_limit(self.limit, a, b, op).ok_or(EncodeError::NodeLimit(
+            NodeLimitExceeded { limit: self.limit },
+        ))
+    }
+
+    fn and(&self, a: &Bdd, b: &Bdd) -> Result<Bdd, EncodeError> {
+        self.op(a, b, op_function::and)
+    }
+
+    fn or(&self, a: &Bdd, b: &Bdd) -> Result<Bdd, EncodeError> {
+        self.op(a, b, op_function::or)
     }
 
     fn enc(&self, e: &Expr, ctx: &str) -> Result<Val, EncodeError> {
@@ -320,7 +331,7 @@ impl Encoder<'_> {
             Expr::And(es) => {
                 let mut r = self.vars.mk_true();
                 for x in es {
-                    r = self.check(r.and(&self.bool(x, ctx)?))?;
+                    r = self.and(&r, &self.bool(x, ctx)?)?;
                     if r.is_false() {
                         break;
                     }
@@ -330,7 +341,7 @@ impl Encoder<'_> {
             Expr::Or(es) => {
                 let mut r = self.vars.mk_false();
                 for x in es {
-                    r = self.check(r.or(&self.bool(x, ctx)?))?;
+                    r = self.or(&r, &self.bool(x, ctx)?)?;
                     if r.is_true() {
                         break;
                     }
@@ -338,10 +349,14 @@ impl Encoder<'_> {
                 Val::Bool(r)
             }
             Expr::Implies(a, b) => {
-                Val::Bool(self.check(self.bool(a, ctx)?.imp(&self.bool(b, ctx)?))?)
+                Val::Bool(self.op(&self.bool(a, ctx)?, &self.bool(b, ctx)?, op_function::imp)?)
             }
-            Expr::Iff(a, b) => Val::Bool(self.check(self.bool(a, ctx)?.iff(&self.bool(b, ctx)?))?),
-            Expr::Xor(a, b) => Val::Bool(self.check(self.bool(a, ctx)?.xor(&self.bool(b, ctx)?))?),
+            Expr::Iff(a, b) => {
+                Val::Bool(self.op(&self.bool(a, ctx)?, &self.bool(b, ctx)?, op_function::iff)?)
+            }
+            Expr::Xor(a, b) => {
+                Val::Bool(self.op(&self.bool(a, ctx)?, &self.bool(b, ctx)?, op_function::xor)?)
+            }
             Expr::Cmp(op, a, b) => {
                 let (x, y) = (self.int(a, ctx)?, self.int(b, ctx)?);
                 if x.len().saturating_mul(y.len()) > MAX_INT_CASES * 16 {
@@ -353,11 +368,11 @@ impl Encoder<'_> {
                     let mut sat = self.vars.mk_false();
                     for (vy, cy) in &y {
                         if op.apply(*vx, *vy) {
-                            sat = sat.or(cy);
+                            sat = self.or(&sat, cy)?;
                         }
                     }
                     if !sat.is_false() {
-                        r = self.check(r.or(&cx.and(&sat)))?;
+                        r = self.or(&r, &self.and(cx, &sat)?)?;
                     }
                 }
                 Val::Bool(r)
@@ -368,7 +383,7 @@ impl Encoder<'_> {
                 for (vx, cx) in &x {
                     let v = vx.rem_euclid(*k);
                     let slot = out.entry(v).or_insert_with(|| self.vars.mk_false());
-                    *slot = slot.or(cx);
+                    *slot = self.or(slot, cx)?;
                 }
                 Val::Int(out.into_iter().collect())
             }
@@ -382,7 +397,7 @@ impl Encoder<'_> {
                 let mut out: std::collections::BTreeMap<i64, Bdd> = Default::default();
                 for (vx, cx) in &x {
                     for (vy, cy) in &y {
-                        let c = cx.and(cy);
+                        let c = self.and(cx, cy)?;
                         if c.is_false() {
                             continue;
                         }
@@ -397,7 +412,7 @@ impl Encoder<'_> {
                             return Err(EncodeError::IntegerTooLarge(ctx.to_string()));
                         };
                         let slot = out.entry(v).or_insert_with(|| self.vars.mk_false());
-                        *slot = slot.or(&c);
+                        *slot = self.or(slot, &c)?;
                     }
                 }
                 if out.len() > MAX_INT_CASES {
@@ -409,7 +424,9 @@ impl Encoder<'_> {
                 let c = self.bool(c, ctx)?;
                 match (self.enc(a, ctx)?, self.enc(b, ctx)?) {
                     (Val::Bool(x), Val::Bool(y)) => {
-                        Val::Bool(self.check(Bdd::if_then_else(&c, &x, &y))?)
+                        let t = self.and(&c, &x)?;
+                        let f = self.op(&y, &c, op_function::and_not)?;
+                        Val::Bool(self.or(&t, &f)?)
                     }
                     (x, y) => {
                         let to_cases = |v: Val| match v {
@@ -419,17 +436,17 @@ impl Encoder<'_> {
                         let nc = c.not();
                         let mut out: std::collections::BTreeMap<i64, Bdd> = Default::default();
                         for (v, cx) in to_cases(x) {
-                            let g = cx.and(&c);
+                            let g = self.and(&cx, &c)?;
                             if !g.is_false() {
                                 let s = out.entry(v).or_insert_with(|| self.vars.mk_false());
-                                *s = s.or(&g);
+                                *s = self.or(s, &g)?;
                             }
                         }
                         for (v, cy) in to_cases(y) {
-                            let g = cy.and(&nc);
+                            let g = self.and(&cy, &nc)?;
                             if !g.is_false() {
                                 let s = out.entry(v).or_insert_with(|| self.vars.mk_false());
-                                *s = s.or(&g);
+                                *s = self.or(s, &g)?;
                             }
                         }
                         Val::Int(out.into_iter().collect())
@@ -668,7 +685,10 @@ fn probe_order(
     opts: &EncodeOptions,
     limit: usize,
 ) -> Result<usize, EncodeError> {
-    let enc = encoder(spec, order, opts)?;
+    let mut enc = encoder(spec, order, opts)?;
+    // A clause far larger than the budget means the order is bad for it: stop encoding it
+    // there (the final encoding, under the chosen order, has the full node limit).
+    enc.limit = enc.limit.min(limit.saturating_mul(4).max(1 << 18));
     let mut clauses = Vec::new();
     let mut sum = 0;
     for c in spec
@@ -980,4 +1000,41 @@ fn partition(
         pre_quantify,
         clusters,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `picked <-> f[pick]` over 30 flags, written as a chain of `ite`s.
+    fn mux_spec() -> Spec {
+        let n = 30;
+        let flags: Vec<String> = (0..n).map(|i| format!("f{i}: bool")).collect();
+        let mut e = "false".to_string();
+        for i in (0..n).rev() {
+            e = format!("ite(pick == {i}, f{i}, {e})");
+        }
+        let text = format!(
+            "machine M {{ env {{ {}, pick: 0..={} }} sys {{ picked: bool }} guarantee {{ always picked <-> {e}; }} }}",
+            flags.join(", "),
+            n - 1
+        );
+        crate::check::check_str(&text).unwrap().specs.remove(0)
+    }
+
+    #[test]
+    fn an_exponential_clause_under_a_bad_order_stops_at_the_node_limit() {
+        let spec = mux_spec();
+        // Declaration order puts `pick` below the 30 flags: the clause needs about 2^30 nodes
+        // there. Every operation is bounded, so this fails at once instead of eating memory.
+        let opts = EncodeOptions {
+            node_limit: 1 << 16,
+            ..EncodeOptions::default()
+        };
+        let e = encode_with_order(&spec, &order_declaration(&spec), &opts);
+        assert!(matches!(e, Err(EncodeError::NodeLimit(_))), "{:?}", e.err());
+        // With `pick` on top it is small, and the automatic choice finds such an order.
+        let g = encode(&spec, &EncodeOptions::default()).unwrap();
+        assert!(g.sys_trans.clusters.iter().map(|c| c.bdd.size()).sum::<usize>() < 5000);
+    }
 }
