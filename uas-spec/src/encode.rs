@@ -1035,6 +1035,13 @@ mod tests {
         assert!(matches!(e, Err(EncodeError::NodeLimit(_))), "{:?}", e.err());
         // With `pick` on top it is small, and the automatic choice finds such an order.
         let g = encode(&spec, &EncodeOptions::default()).unwrap();
-        assert!(g.sys_trans.clusters.iter().map(|c| c.bdd.size()).sum::<usize>() < 5000);
+        assert!(
+            g.sys_trans
+                .clusters
+                .iter()
+                .map(|c| c.bdd.size())
+                .sum::<usize>()
+                < 5000
+        );
     }
 }
