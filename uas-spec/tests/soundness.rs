@@ -837,3 +837,48 @@ proptest! {
         prop_assert_eq!(got, want);
     }
 }
+
+/// The inner fixpoints of a ring run on several threads: the verdict, the winning region, the
+/// strategy memory and the iteration counts are those of one thread, on generated specs.
+#[test]
+fn parallel_inner_fixpoints_match_one_thread() {
+    use uas_spec::solve::{SolveOptions, Solver};
+    let mut seed = 0x7a11e1u64;
+    let mut with_two_assumptions = 0;
+    for _ in 0..150 {
+        let data: Vec<u32> = (0..CHOICES).map(|_| splitmix(&mut seed) as u32).collect();
+        let text = gen_spec_with(&data, true);
+        let spec = spec_of(&text);
+        let game = uas_spec::encode::encode(&spec, &Default::default()).unwrap();
+        with_two_assumptions += (game.env_justice.len() >= 2) as usize;
+        let run = |threads| {
+            Solver::new(
+                &game,
+                SolveOptions {
+                    init: spec.init,
+                    threads: Some(threads),
+                    ..Default::default()
+                },
+            )
+            .solve()
+            .unwrap()
+        };
+        let (one, three) = (run(1), run(3));
+        assert_eq!(one.realizable, three.realizable, "{text}");
+        assert!(one.winning == three.winning, "{text}");
+        assert_eq!(one.stats.x_iterations, three.stats.x_iterations, "{text}");
+        assert_eq!(one.stats.cox_calls, three.stats.cox_calls, "{text}");
+        let rings = |s: &uas_spec::solve::Solution| {
+            s.memory.as_ref().map(|m| {
+                m.iter()
+                    .map(|g| (g.rings.clone(), g.xs.clone()))
+                    .collect::<Vec<_>>()
+            })
+        };
+        assert!(rings(&one) == rings(&three), "{text}");
+    }
+    assert!(
+        with_two_assumptions >= 30,
+        "too few specs with two or more liveness assumptions: {with_two_assumptions}"
+    );
+}
