@@ -18,8 +18,8 @@
 //!
 //! The `νX` fixpoints of one ring, one per liveness assumption, are independent of each other
 //! (they share the ring's start set and nothing else), so they run on up to
-//! [`SolveOptions::threads`] threads once a ring has taken more than 2 ms on one; the result,
-//! the iterations and the memory are the same as on one thread.
+//! [`SolveOptions::threads`] threads; the result, the iterations and the memory are the same
+//! as on one thread.
 
 use crate::bdd::{self, NodeLimitExceeded};
 use crate::core::InitSemantics;
@@ -83,9 +83,8 @@ pub struct SolveOptions<'a> {
     pub cancel: Option<&'a AtomicBool>,
     /// Called now and then with the current position.
     pub progress: Option<&'a dyn Fn(Progress)>,
-    /// Threads for the inner fixpoints of a ring (at most the number of liveness
-    /// assumptions are used); `None`: `UAS_SPEC_THREADS` when set, else the machine's
-    /// parallelism once a ring has taken more than 2 ms on one thread.
+    /// Threads for the inner fixpoints of a ring; `None`: the machine's parallelism (at most
+    /// the number of liveness assumptions), or `UAS_SPEC_THREADS` when set.
     pub threads: Option<usize>,
 }
 
@@ -103,17 +102,16 @@ impl Default for SolveOptions<'_> {
     }
 }
 
-/// The number of threads for `n` independent inner fixpoints, and whether it was asked for
-/// (by the options or `UAS_SPEC_THREADS`) rather than chosen.
-fn thread_count(asked: Option<usize>, n: usize) -> (usize, bool) {
-    let asked = asked.or_else(|| {
-        std::env::var("UAS_SPEC_THREADS")
-            .ok()
-            .and_then(|v| v.trim().parse::<usize>().ok())
-    });
+/// The number of threads for `n` independent inner fixpoints.
+fn thread_count(asked: Option<usize>, n: usize) -> usize {
     let t = asked
+        .or_else(|| {
+            std::env::var("UAS_SPEC_THREADS")
+                .ok()
+                .and_then(|v| v.trim().parse::<usize>().ok())
+        })
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |p| p.get()));
-    (t.clamp(1, n.max(1)), asked.is_some())
+    t.clamp(1, n.max(1))
 }
 
 /// What one inner fixpoint did.
@@ -380,12 +378,7 @@ impl<'g, 'o> Solver<'g, 'o> {
         debug_assert!(m > 0 && n > 0);
         let not_env_j: Vec<Bdd> = g.env_justice.iter().map(|j| j.not()).collect();
         let env_stuck = self.cox(&g.vars.mk_false())?;
-        let (threads, asked) = thread_count(self.opts.threads, n);
-        // Threads pay off only when a ring's fixpoints take a while: unless a thread count
-        // was asked for, rings run on one thread until one of them takes longer than this
-        // (small specs, e.g. in the macro, never start a thread).
-        let mut parallel = asked;
-        const PARALLEL_AFTER: Duration = Duration::from_millis(2);
+        let threads = thread_count(self.opts.threads, n);
         let mut z = g.vars.mk_true();
         let mut recycled: Vec<Vec<Vec<Bdd>>> = vec![Vec::new(); m];
         let mut memory: Vec<Option<GoalMemory>> = vec![None; m];
@@ -429,10 +422,7 @@ impl<'g, 'o> Solver<'g, 'o> {
                         }
                     })
                     .collect();
-                let ring_start = Instant::now();
-                let xr =
-                    self.inner_fixpoints(&start, &not_env_j, x0, if parallel { threads } else { 1 })?;
-                parallel = parallel || ring_start.elapsed() > PARALLEL_AFTER;
+                let xr = self.inner_fixpoints(&start, &not_env_j, x0, threads)?;
                 let mut ynew = g.vars.mk_false();
                 for x in &xr {
                     ynew = ynew.or(x);
