@@ -15,11 +15,6 @@
 //!
 //! The last computation of each goal, made with the final `Z`, records the rings `Y^j_r` and the sets
 //! `X^j_{r,i}`: the memory from which [`crate::strategy`] builds the winning strategy.
-//!
-//! The `νX` fixpoints of one ring, one per liveness assumption, are independent of each other
-//! (they share the ring's start set and nothing else), so they run on up to
-//! [`SolveOptions::threads`] threads; the result, the iterations and the memory are the same
-//! as on one thread.
 
 use crate::bdd::{self, NodeLimitExceeded};
 use crate::core::InitSemantics;
@@ -83,9 +78,6 @@ pub struct SolveOptions<'a> {
     pub cancel: Option<&'a AtomicBool>,
     /// Called now and then with the current position.
     pub progress: Option<&'a dyn Fn(Progress)>,
-    /// Threads for the inner fixpoints of a ring; `None`: the machine's parallelism (at most
-    /// the number of liveness assumptions), or `UAS_SPEC_THREADS` when set.
-    pub threads: Option<usize>,
 }
 
 impl Default for SolveOptions<'_> {
@@ -97,84 +89,8 @@ impl Default for SolveOptions<'_> {
             keep_memory: true,
             cancel: None,
             progress: None,
-            threads: None,
         }
     }
-}
-
-/// The number of threads for `n` independent inner fixpoints.
-fn thread_count(asked: Option<usize>, n: usize) -> usize {
-    let t = asked
-        .or_else(|| {
-            std::env::var("UAS_SPEC_THREADS")
-                .ok()
-                .and_then(|v| v.trim().parse::<usize>().ok())
-        })
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |p| p.get()));
-    t.clamp(1, n.max(1))
-}
-
-/// What one inner fixpoint did.
-struct XRun {
-    x: Bdd,
-    iterations: usize,
-    cox_calls: usize,
-    peak: usize,
-}
-
-/// `νX. start ∨ (¬J^e_i ∧ ◯X)` from `x` (a superset of the fixpoint).
-fn inner_fixpoint(
-    game: &Game,
-    start: &Bdd,
-    nj: &Bdd,
-    mut x: Bdd,
-    cancel: Option<&AtomicBool>,
-) -> Result<XRun, SolveError> {
-    let mut run = XRun {
-        x: game.vars.mk_false(),
-        iterations: 0,
-        cox_calls: 0,
-        peak: 0,
-    };
-    loop {
-        if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-            return Err(SolveError::Cancelled);
-        }
-        run.iterations += 1;
-        let xn = if nj.is_false() {
-            start.clone()
-        } else {
-            run.cox_calls += 1;
-            let (c, peak) = cox_of(game, &x)?;
-            run.peak = run.peak.max(peak);
-            start.or(&nj.and(&c))
-        };
-        run.peak = run.peak.max(xn.size());
-        if same(&xn, &x) {
-            break;
-        }
-        x = xn;
-        if nj.is_false() {
-            break;
-        }
-    }
-    run.x = x;
-    Ok(run)
-}
-
-/// The controllable predecessor and the largest intermediate BDD.
-fn cox_of(g: &Game, s: &Bdd) -> Result<(Bdd, usize), SolveError> {
-    if s.is_false() {
-        // Still winning where the environment has no legal move.
-        let no_move = g.env_trans.and_exists(&g.vars.mk_true(), g.node_limit)?;
-        return Ok((no_move.not(), 0));
-    }
-    let sp = g.prime(s);
-    let sys = g.sys_trans.and_exists(&sp, g.node_limit)?;
-    let bad = g.env_trans.and_exists(&sys.not(), g.node_limit)?;
-    let r = bad.not();
-    let peak = sys.size().max(r.size());
-    Ok((r, peak))
 }
 
 /// Counters of one solver run.
@@ -253,6 +169,10 @@ impl<'g, 'o> Solver<'g, 'o> {
         }
     }
 
+    fn note(&mut self, b: &Bdd) {
+        self.stats.peak_nodes = self.stats.peak_nodes.max(b.size());
+    }
+
     fn tick(&mut self, pass: usize, goal: usize, ring: usize, z: &Bdd) -> Result<(), SolveError> {
         if let Some(c) = self.opts.cancel {
             if c.load(Ordering::Relaxed) {
@@ -278,74 +198,19 @@ impl<'g, 'o> Solver<'g, 'o> {
     /// The controllable predecessor `∀x'. ρe → ∃y'. ρs ∧ S'`.
     pub fn cox(&mut self, s: &Bdd) -> Result<Bdd, SolveError> {
         self.stats.cox_calls += 1;
-        let (r, peak) = cox_of(self.game, s)?;
-        self.stats.peak_nodes = self.stats.peak_nodes.max(peak);
-        Ok(r)
-    }
-
-    /// The inner fixpoints of one ring, from `x0[i]`, on up to `threads` threads.
-    fn inner_fixpoints(
-        &mut self,
-        start: &Bdd,
-        not_env_j: &[Bdd],
-        x0: Vec<Bdd>,
-        threads: usize,
-    ) -> Result<Vec<Bdd>, SolveError> {
         let g = self.game;
-        let cancel = self.opts.cancel;
-        let runs: Vec<Result<XRun, SolveError>> = if threads <= 1 || not_env_j.len() <= 1 {
-            x0.into_iter()
-                .zip(not_env_j)
-                .map(|(x, nj)| inner_fixpoint(g, start, nj, x, cancel))
-                .collect()
-        } else {
-            let next = std::sync::atomic::AtomicUsize::new(0);
-            let slots: Vec<std::sync::Mutex<Option<Result<XRun, SolveError>>>> = (0..not_env_j
-                .len())
-                .map(|_| std::sync::Mutex::new(None))
-                .collect();
-            let x0: Vec<std::sync::Mutex<Option<Bdd>>> = x0
-                .into_iter()
-                .map(|x| std::sync::Mutex::new(Some(x)))
-                .collect();
-            std::thread::scope(|scope| {
-                for _ in 0..threads {
-                    scope.spawn(|| loop {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        if i >= not_env_j.len() {
-                            break;
-                        }
-                        let x = x0[i]
-                            .lock()
-                            .ok()
-                            .and_then(|mut v| v.take())
-                            .unwrap_or_else(|| g.vars.mk_true());
-                        let r = inner_fixpoint(g, start, &not_env_j[i], x, cancel);
-                        if let Ok(mut slot) = slots[i].lock() {
-                            *slot = Some(r);
-                        }
-                    });
-                }
-            });
-            slots
-                .into_iter()
-                .map(|m| {
-                    m.into_inner()
-                        .ok()
-                        .flatten()
-                        .unwrap_or(Err(SolveError::Cancelled))
-                })
-                .collect()
-        };
-        let mut xs = Vec::with_capacity(runs.len());
-        for r in runs {
-            let r = r?;
-            self.stats.x_iterations += r.iterations;
-            self.stats.cox_calls += r.cox_calls;
-            self.stats.peak_nodes = self.stats.peak_nodes.max(r.peak);
-            xs.push(r.x);
+        if s.is_false() {
+            // Still winning where the environment has no legal move.
+            let no_move = g.env_trans.and_exists(&g.vars.mk_true(), g.node_limit)?;
+            return Ok(no_move.not());
         }
-        Ok(xs)
+        let sp = g.prime(s);
+        let sys = g.sys_trans.and_exists(&sp, g.node_limit)?;
+        self.note(&sys);
+        let bad = g.env_trans.and_exists(&sys.not(), g.node_limit)?;
+        let r = bad.not();
+        self.note(&r);
+        Ok(r)
     }
 
     /// Whether the initial condition holds against the state set `z`.
@@ -378,7 +243,6 @@ impl<'g, 'o> Solver<'g, 'o> {
         debug_assert!(m > 0 && n > 0);
         let not_env_j: Vec<Bdd> = g.env_justice.iter().map(|j| j.not()).collect();
         let env_stuck = self.cox(&g.vars.mk_false())?;
-        let threads = thread_count(self.opts.threads, n);
         let mut z = g.vars.mk_true();
         let mut recycled: Vec<Vec<Vec<Bdd>>> = vec![Vec::new(); m];
         let mut memory: Vec<Option<GoalMemory>> = vec![None; m];
@@ -409,23 +273,37 @@ impl<'g, 'o> Solver<'g, 'o> {
                 } else {
                     goal.or(&self.cox(&y)?)
                 };
-                let x0: Vec<Bdd> = (0..n)
-                    .map(|i| {
-                        if self.opts.recycle {
-                            recycled[j]
-                                .get(r)
-                                .and_then(|v| v.get(i))
-                                .cloned()
-                                .unwrap_or_else(|| g.vars.mk_true())
-                        } else {
-                            g.vars.mk_true()
-                        }
-                    })
-                    .collect();
-                let xr = self.inner_fixpoints(&start, &not_env_j, x0, threads)?;
                 let mut ynew = g.vars.mk_false();
-                for x in &xr {
-                    ynew = ynew.or(x);
+                let mut xr = Vec::with_capacity(n);
+                for (i, nj) in not_env_j.iter().enumerate() {
+                    let mut x = if self.opts.recycle {
+                        recycled[j]
+                            .get(r)
+                            .and_then(|v| v.get(i))
+                            .cloned()
+                            .unwrap_or_else(|| g.vars.mk_true())
+                    } else {
+                        g.vars.mk_true()
+                    };
+                    loop {
+                        self.tick(pass, j, r, &z)?;
+                        self.stats.x_iterations += 1;
+                        let xn = if nj.is_false() {
+                            start.clone()
+                        } else {
+                            start.or(&nj.and(&self.cox(&x)?))
+                        };
+                        self.note(&xn);
+                        if same(&xn, &x) {
+                            break;
+                        }
+                        x = xn;
+                        if nj.is_false() {
+                            break;
+                        }
+                    }
+                    ynew = ynew.or(&x);
+                    xr.push(x);
                 }
                 let done = same(&ynew, &y);
                 xs.push(xr);
