@@ -779,6 +779,8 @@ impl<B: Bindings> Guard<B> {
                 Err(RecvTimeoutError::Disconnected) => break,
             }
         }
+        // Drops since the last tick or the last note are counted and noted too.
+        self.take_drops(Instant::now(), true);
         self.report.ticks = self.tick;
         let tm = &mut self.report.timing;
         if tm.ticks > 0 {
@@ -1120,7 +1122,7 @@ impl<B: Bindings> Guard<B> {
         if self.telemetry.heartbeats == 0 {
             return false;
         }
-        let drops = self.take_drops(now);
+        let drops = self.take_drops(now, false);
         let held = std::mem::take(&mut self.held);
         let events = std::mem::take(&mut self.events);
         let commands: Vec<Command> = held.iter().map(|h| h.command.clone()).collect();
@@ -1210,8 +1212,8 @@ impl<B: Bindings> Guard<B> {
     }
 
     /// The ground-station drops since the last tick, all links; a note per link with drops at
-    /// most once a second (a flood must not flood the log too).
-    fn take_drops(&mut self, now: Instant) -> LinkDrops {
+    /// most once a second (a flood must not flood the log too), or now with `force_note`.
+    fn take_drops(&mut self, now: Instant, force_note: bool) -> LinkDrops {
         let mut total = LinkDrops::default();
         let mut per_link = Vec::with_capacity(self.gcs.len());
         for (i, l) in self.gcs.iter().enumerate() {
@@ -1221,9 +1223,10 @@ impl<B: Bindings> Guard<B> {
             per_link.push(d);
         }
         self.report.drops.add(&total);
-        let due = self
-            .last_drop_note
-            .is_none_or(|t| now.duration_since(t) >= Duration::from_secs(1));
+        let due = force_note
+            || self
+                .last_drop_note
+                .is_none_or(|t| now.duration_since(t) >= Duration::from_secs(1));
         if due && self.drops_noted != per_link {
             self.last_drop_note = Some(now);
             for (i, d) in per_link.iter().enumerate() {
