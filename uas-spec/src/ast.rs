@@ -231,13 +231,16 @@ pub enum TypeExpr {
     Range(Box<Expr>, Box<Expr>, Span),
     /// An enum name.
     Named(Ident),
+    /// `[T; N]`: an array of `N` elements of type `T` (`N` a constant expression); `T` may be
+    /// an array itself (`[[bool; 3]; 2]`: two rows of three). Only variables have array types.
+    Array(Box<TypeExpr>, Box<Expr>, Span),
 }
 
 impl TypeExpr {
     /// Where the type was written.
     pub fn span(&self) -> Span {
         match self {
-            TypeExpr::Bool(s) | TypeExpr::Range(_, _, s) => *s,
+            TypeExpr::Bool(s) | TypeExpr::Range(_, _, s) | TypeExpr::Array(_, _, s) => *s,
             TypeExpr::Named(i) => i.span,
         }
     }
@@ -401,6 +404,61 @@ pub enum ExprKind {
     Match(Box<Expr>, Vec<(Option<Vec<Ident>>, Expr)>),
     /// `e in {a, b}`.
     In(Box<Expr>, Vec<Expr>),
+    /// `a[i]`: an element of an array (or, for a multi-dimensional array, a row).
+    Index(Box<Expr>, Box<Expr>),
+    /// `[a, b, c]`: an array value (the body of an array define, an array variable's initial
+    /// value, or an operand of `==` / `!=` with an array).
+    Array(Vec<Expr>),
+    /// `forall i in lo..=hi { e }`, `exists ..`, `sum ..`, `count ..`.
+    Quant {
+        /// Which quantifier or aggregate.
+        q: Quantifier,
+        /// The bound variable.
+        var: Ident,
+        /// The first value (a constant expression).
+        lo: Box<Expr>,
+        /// The last value (a constant expression), included.
+        hi: Box<Expr>,
+        /// The body, instantiated once per value.
+        body: Box<Expr>,
+    },
+}
+
+/// The quantifiers and aggregates over a range of integers (`ExprKind::Quant`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quantifier {
+    /// `forall i in lo..=hi { p }`: `p` holds for every value (a conjunction).
+    Forall,
+    /// `exists i in lo..=hi { p }`: `p` holds for some value (a disjunction).
+    Exists,
+    /// `sum i in lo..=hi { e }`: the sum of the integer `e` over the values.
+    Sum,
+    /// `count i in lo..=hi { p }`: the number of values for which `p` holds.
+    Count,
+}
+
+impl Quantifier {
+    /// The keyword as written.
+    pub fn keyword(self) -> &'static str {
+        match self {
+            Quantifier::Forall => "forall",
+            Quantifier::Exists => "exists",
+            Quantifier::Sum => "sum",
+            Quantifier::Count => "count",
+        }
+    }
+
+    /// The quantifier of a keyword.
+    pub fn from_keyword(s: &str) -> Option<Quantifier> {
+        [
+            Quantifier::Forall,
+            Quantifier::Exists,
+            Quantifier::Sum,
+            Quantifier::Count,
+        ]
+        .into_iter()
+        .find(|q| q.keyword() == s)
+    }
 }
 
 impl Expr {

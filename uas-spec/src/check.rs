@@ -18,6 +18,8 @@ use crate::core::{self, ClauseKind, CmpOp, Domain, EnumType, Expr, InitSemantics
 use crate::diag::{Diagnostic, Diagnostics, Span};
 use std::collections::{HashMap, HashSet};
 
+mod arrays;
+
 /// A checked `connect`: the output `from_var` of machine `from` feeds the input `to_var` of
 /// machine `to` (indices into [`Checked::specs`] and their [`Spec::vars`]).
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -45,6 +47,7 @@ pub struct Checked {
 
 /// Checks a whole file (after expanding its pattern instances, [`crate::pattern`]).
 pub fn check_file(file: &ast::File) -> Result<Checked, Diagnostics> {
+    let original = file;
     let expanded;
     let mut pattern_errors = Vec::new();
     let file = if file.machines.iter().any(|m| {
@@ -78,7 +81,7 @@ pub fn check_file(file: &ast::File) -> Result<Checked, Diagnostics> {
     }
     let mut specs = Vec::new();
     let mut names: HashMap<String, Span> = HashMap::new();
-    for m in &file.machines {
+    for (mi, m) in file.machines.iter().enumerate() {
         if let Some(prev) = names.insert(m.name.name.clone(), m.name.span) {
             diags.push(
                 Diagnostic::error(
@@ -88,7 +91,17 @@ pub fn check_file(file: &ast::File) -> Result<Checked, Diagnostics> {
                 .with_note("first defined here", Some(prev)),
             );
         }
-        if let Some(s) = check_machine(m, &globals, &mut diags) {
+        if let Some(mut s) = check_machine(m, &globals, &mut diags) {
+            // The machine as written, for printing (`print::to_gr1`).
+            let checked_size = (s.vars.len(), s.clauses.len());
+            s.source = original.machines.get(mi).map(|m| {
+                std::rc::Rc::new(core::Source {
+                    consts: original.consts.clone(),
+                    patterns: original.patterns.clone(),
+                    machine: m.clone(),
+                    checked_size,
+                })
+            });
             specs.push(s);
         }
     }
@@ -130,10 +143,15 @@ fn check_connections(
             };
             let spec = &specs[mi];
             let Some(vi) = spec.vars.iter().position(|x| x.name == v.name) else {
-                diags.push(Diagnostic::error(
-                    v.span,
-                    format!("machine `{}` has no variable `{}`", m.name, v.name),
-                ));
+                let msg = if spec.arrays.iter().any(|a| a.name == v.name) {
+                    format!(
+                        "`{}.{}` is an array; `connect` wires single variables",
+                        m.name, v.name
+                    )
+                } else {
+                    format!("machine `{}` has no variable `{}`", m.name, v.name)
+                };
+                diags.push(Diagnostic::error(v.span, msg));
                 return None;
             };
             let var = &spec.vars[vi];
@@ -448,6 +466,12 @@ struct Checker<'a> {
     depth: usize,
     /// Expression nodes built so far in this machine (see [`MAX_EXPANSION_NODES`]).
     nodes: usize,
+    /// Array variables by name (their elements are in `vars`).
+    arrays: HashMap<String, arrays::ArrayInfo>,
+    /// The arrays in declaration order, for [`Spec::arrays`].
+    array_list: Vec<core::ArrayVar>,
+    /// Nesting of quantifiers being unrolled (for the message when the budget runs out).
+    unrolling: usize,
 }
 
 /// How deeply expressions may nest once defines are expanded and arguments substituted (the
@@ -591,6 +615,9 @@ fn check_machine(
         placeholders: false,
         depth: 0,
         nodes: 0,
+        arrays: HashMap::new(),
+        array_list: Vec::new(),
+        unrolling: 0,
     };
     let mut taken: HashMap<String, Span> = HashMap::new();
     let mut claim = |ck: &mut Checker, id: &Ident, what: &str| -> bool {
@@ -695,9 +722,16 @@ fn check_machine(
                     );
                     continue;
                 }
-                let Some(domain) = ck.resolve_type(&v.ty) else {
+                let Some((domain, dims)) = ck.resolve_var_type(&v.ty) else {
                     continue;
                 };
+                if !dims.is_empty() {
+                    ck.declare_array(v, b.kind, domain, dims);
+                    if v.init.is_some() {
+                        inits.push((b.kind, v));
+                    }
+                    continue;
+                }
                 if let (Some((_, sp)), false) = (&v.sense, b.kind == VarKind::Env) {
                     ck.diags.push(Diagnostic::error(
                         *sp,
@@ -732,6 +766,16 @@ fn check_machine(
         let MachineItem::Define(d) = item else {
             continue;
         };
+        if arrays::AGGREGATES.contains(&d.name.name.as_str()) {
+            ck.err(
+                d.name.span,
+                format!(
+                    "`{}` is a built-in function and cannot be redefined",
+                    d.name.name
+                ),
+            );
+            continue;
+        }
         if !claim(&mut ck, &d.name, "a define") {
             continue;
         }
@@ -768,6 +812,10 @@ fn check_machine(
             (Ctx::SysInit, ClauseKind::SysInit)
         };
         ck.ctx = ctx;
+        if ck.arrays.contains_key(&v.name.name) {
+            ck.array_init(v, init, ck_kind);
+            continue;
+        }
         let var = ck.var_index[&v.name.name];
         ck.used.insert(var);
         let lhs = Expr::Var { var, next: false };
@@ -775,7 +823,7 @@ fn check_machine(
         if let Some((rhs, rty)) = ck.expr(init, false, &HashMap::new()) {
             if ck.same_type(lty, rty, init.span) {
                 let e = ck.equality(lhs, rhs, lty, true);
-                ck.range_check_eq(var, init, init.span);
+                ck.range_check_eq((var, ck.vars[var].name.clone()), init, init.span);
                 ck.clauses.push(core::Clause {
                     kind: ck_kind,
                     label: None,
@@ -823,7 +871,11 @@ fn check_machine(
         let saved = ck.used.clone();
         ck.expanding.push(d.name.name.clone());
         ck.placeholders = true;
-        let _ = ck.expr(&d.body, false, &scope);
+        if ck.array_rank(&d.body, &scope, 0) > 0 {
+            let _ = ck.array_of(&d.body, false, &scope);
+        } else {
+            let _ = ck.expr(&d.body, false, &scope);
+        }
         ck.placeholders = false;
         ck.expanding.pop();
         ck.used = saved;
@@ -844,13 +896,25 @@ fn check_machine(
 
     // Unused env variables (not reported next to errors, which hide uses).
     let had_errors = ck.diags.iter().filter(|d| d.is_error()).count() > n_errors;
+    let in_array = |i: usize| ck.array_list.iter().any(|a| a.elements().contains(&i));
+    let mut unused = Vec::new();
     for (i, v) in ck.vars.iter().enumerate() {
-        if !had_errors && v.owner == Owner::Env && !ck.used.contains(&i) {
-            ck.diags.push(Diagnostic::warning(
-                v.span,
-                format!("env variable `{}` is never read", v.name),
-            ));
+        if !had_errors && v.owner == Owner::Env && !ck.used.contains(&i) && !in_array(i) {
+            unused.push((v.span, v.name.clone()));
         }
+    }
+    for a in &ck.array_list {
+        let owner = ck.vars[a.first].owner;
+        if !had_errors && owner == Owner::Env && !a.elements().any(|i| ck.used.contains(&i)) {
+            unused.push((a.span, a.name.clone()));
+        }
+    }
+    unused.sort_by_key(|(s, _)| (s.line, s.col));
+    for (span, name) in unused {
+        ck.diags.push(Diagnostic::warning(
+            span,
+            format!("env variable `{name}` is never read"),
+        ));
     }
 
     let new_errors = ck.diags.iter().filter(|d| d.is_error()).count();
@@ -868,6 +932,8 @@ fn check_machine(
         enums: ck.enums,
         vars: ck.vars,
         clauses: ck.clauses,
+        arrays: ck.array_list,
+        source: None,
     })
 }
 
@@ -933,6 +999,13 @@ impl<'a> Checker<'a> {
                     return None;
                 }
                 Some(Domain::Int { lo, hi })
+            }
+            TypeExpr::Array(_, _, span) => {
+                self.err(
+                    *span,
+                    "an array type is only allowed for a variable (`x: [T; N]`)",
+                );
+                None
             }
             TypeExpr::Named(id) => match self.enum_index.get(&id.name) {
                 Some(e) => Some(Domain::Enum(*e)),
@@ -1058,7 +1131,10 @@ impl<'a> Checker<'a> {
                     }
                 }
                 ClauseBody::For { var, values, body } => {
-                    if self.var_index.contains_key(&var.name) || scope.contains_key(&var.name) {
+                    if self.var_index.contains_key(&var.name)
+                        || self.arrays.contains_key(&var.name)
+                        || scope.contains_key(&var.name)
+                    {
                         self.err(
                             var.span,
                             format!("loop variable `{}` shadows another name", var.name),
@@ -1266,11 +1342,10 @@ impl<'a> Checker<'a> {
     }
 
     /// Reports `x == 9` where 9 lies outside `x`'s range.
-    fn range_check_eq(&mut self, var: usize, other: &ast::Expr, span: Span) {
+    fn range_check_eq(&mut self, (var, name): (usize, String), other: &ast::Expr, span: Span) {
         if let Domain::Int { lo, hi } = self.vars[var].domain {
             if let Some(ConstVal::Int(c)) = quiet_const(other, &self.consts) {
                 if c < lo || c > hi {
-                    let name = self.vars[var].name.clone();
                     self.err(
                         span,
                         format!("constant {c} is out of the range {lo}..={hi} of `{name}`"),
@@ -1280,14 +1355,19 @@ impl<'a> Checker<'a> {
         }
     }
 
-    fn var_of_ast(&self, e: &ast::Expr, scope: &Scope) -> Option<usize> {
+    /// The variable that `e` names (`x`, `next(x)`, an array element `x[2]`), with its name
+    /// for messages; for an element with a computed index, the first element (all share one
+    /// domain) and the array's name.
+    fn var_of_ast(&self, e: &ast::Expr, scope: &Scope) -> Option<(usize, String)> {
         match &e.kind {
-            ExprKind::Path(p) if p.len() == 1 && !scope.contains_key(&p[0].name) => {
-                self.var_index.get(&p[0].name).copied()
-            }
+            ExprKind::Path(p) if p.len() == 1 && !scope.contains_key(&p[0].name) => self
+                .var_index
+                .get(&p[0].name)
+                .map(|&v| (v, self.vars[v].name.clone())),
             ExprKind::Call(f, args) if f.name == "next" && args.len() == 1 => {
                 self.var_of_ast(&args[0], scope)
             }
+            ExprKind::Index(..) => self.element_of_ast(e, scope),
             _ => None,
         }
     }
@@ -1310,15 +1390,19 @@ impl<'a> Checker<'a> {
         if self.nodes > MAX_EXPANSION_NODES {
             return false; // Already reported.
         }
-        self.nodes += nodes;
+        self.nodes = self.nodes.saturating_add(nodes);
         if self.nodes > MAX_EXPANSION_NODES {
-            self.err(
-                span,
+            let msg = if self.unrolling > 0 {
+                format!(
+                    "quantifiers and arrays unroll to more than {MAX_EXPANSION_NODES} expression nodes"
+                )
+            } else {
                 format!(
                     "the machine is too large once defines and loops are expanded \
                      (more than {MAX_EXPANSION_NODES} expression nodes)"
-                ),
-            );
+                )
+            };
+            self.err(span, msg);
             return false;
         }
         if self.depth + depth > MAX_EXPANSION_DEPTH {
@@ -1364,6 +1448,11 @@ impl<'a> Checker<'a> {
                     return Some((Expr::Int(-i), Ty::Int));
                 }
                 Some((Expr::Sub(Box::new(Expr::Int(0)), Box::new(x)), Ty::Int))
+            }
+            ExprKind::Binary(op @ (BinOp::Eq | BinOp::Ne), a, b)
+                if self.array_rank(a, scope, 0) > 0 || self.array_rank(b, scope, 0) > 0 =>
+            {
+                self.array_equality(*op == BinOp::Eq, a, b, e.span, in_next, scope)
             }
             ExprKind::Binary(op, a, b) => {
                 let l = self.expr(a, in_next, scope);
@@ -1472,6 +1561,21 @@ impl<'a> Checker<'a> {
             }
             ExprKind::Match(scrut, arms) => self.match_expr(scrut, arms, e.span, in_next, scope),
             ExprKind::Call(f, args) => self.call(f, args, e.span, in_next, scope),
+            ExprKind::Index(..) => self.index_expr(e, in_next, scope),
+            ExprKind::Array(_) => {
+                self.err(
+                    e.span,
+                    "an array value `[..]` is not a scalar: use it as an array define's body, an array variable's initial value or an operand of `==` with an array",
+                );
+                None
+            }
+            ExprKind::Quant {
+                q,
+                var,
+                lo,
+                hi,
+                body,
+            } => self.quantifier(*q, var, lo, hi, body, e.span, in_next, scope),
         }
     }
 
@@ -1528,7 +1632,29 @@ impl<'a> Checker<'a> {
                 ty_of_domain(&self.vars[v].domain),
             ));
         }
+        if let Some(a) = self.arrays.get(&id.name) {
+            let n: usize = a.dims.iter().product();
+            self.err(
+                span,
+                format!(
+                    "`{}` is an array of {n} elements, not a single value: index it (`{}[i]`) or aggregate it (`all`, `any`, `count`, `sum`, `min`, `max`)",
+                    id.name, id.name
+                ),
+            );
+            return None;
+        }
         if self.defines.contains_key(&id.name) {
+            let d: &ast::Define = self.defines[&id.name].ast;
+            if d.params.is_empty() && self.array_rank(&d.body, &HashMap::new(), 1) > 0 {
+                self.err(
+                    span,
+                    format!(
+                        "define `{}` is an array, not a single value: index it (`{}[i]`) or aggregate it (`all`, `any`, `count`, `sum`, `min`, `max`)",
+                        id.name, id.name
+                    ),
+                );
+                return None;
+            }
             return self.expand_define(id, &[], span, in_next, scope, false);
         }
         if let Some((c, _)) = self.consts.get(&id.name) {
@@ -1573,9 +1699,15 @@ impl<'a> Checker<'a> {
     }
 
     fn use_var(&mut self, v: usize, in_next: bool, span: Span) {
+        let name = self.vars[v].name.clone();
+        self.use_var_as(v, in_next, span, &name);
+    }
+
+    /// [`Checker::use_var`], naming the variable `name` in messages (an array for a use of
+    /// all its elements).
+    fn use_var_as(&mut self, v: usize, in_next: bool, span: Span, name: &str) {
         self.used.insert(v);
         let owner = self.vars[v].owner;
-        let name = self.vars[v].name.clone();
         match self.ctx {
             Ctx::EnvInit if owner == Owner::Sys => self.err(
                 span,
@@ -1637,9 +1769,17 @@ impl<'a> Checker<'a> {
                 }
                 Some((Expr::Ite(Box::new(c), Box::new(a), Box::new(b)), ta))
             }
+            "all" | "any" | "count" | "sum" => self.aggregate(f, args, span, in_next, scope),
+            "min" | "max" if args.len() == 1 => self.aggregate(f, args, span, in_next, scope),
             "min" | "max" => {
                 if args.len() != 2 {
-                    self.err(span, format!("`{}` takes two arguments", f.name));
+                    self.err(
+                        span,
+                        format!(
+                            "`{}` takes two integers (`{}(a, b)`) or one array (`{}(x)`)",
+                            f.name, f.name, f.name
+                        ),
+                    );
                     return None;
                 }
                 let a = self.expr(&args[0], in_next, scope);
@@ -1685,6 +1825,24 @@ impl<'a> Checker<'a> {
         scope: &Scope,
         called: bool,
     ) -> Option<(Expr, Ty)> {
+        let (d, inner) = self.bind_define(id, args, span, scope, called)?;
+        self.used_defines.insert(id.name.clone());
+        self.expanding.push(id.name.clone());
+        let r = self.expr(&d.body, in_next, &inner);
+        self.expanding.pop();
+        r
+    }
+
+    /// The define `id` and the scope of its body for a use with `args` (checked here, at the
+    /// use); `None` (reported) if the use is wrong.
+    fn bind_define(
+        &mut self,
+        id: &Ident,
+        args: &[ast::Expr],
+        span: Span,
+        scope: &Scope,
+        called: bool,
+    ) -> Option<(&'a ast::Define, Scope)> {
         if self.expanding.contains(&id.name) {
             let chain = self.expanding.join(" -> ");
             self.err(
@@ -1755,11 +1913,7 @@ impl<'a> Checker<'a> {
         if !ok {
             return None;
         }
-        self.used_defines.insert(id.name.clone());
-        self.expanding.push(id.name.clone());
-        let r = self.expr(&d.body, in_next, &inner);
-        self.expanding.pop();
-        r
+        Some((d, inner))
     }
 
     fn match_expr(
@@ -1785,7 +1939,7 @@ impl<'a> Checker<'a> {
                     let v = self.pattern_value(p, ts);
                     let range = match self
                         .var_of_ast(scrut, scope)
-                        .map(|x| self.vars[x].domain.clone())
+                        .map(|(x, _)| self.vars[x].domain.clone())
                     {
                         Some(Domain::Int { lo, hi }) => Some((lo, hi)),
                         _ => None,
@@ -1842,7 +1996,7 @@ impl<'a> Checker<'a> {
                 Ty::Bool => vec![0, 1],
                 Ty::Int => match self
                     .var_of_ast(scrut, scope)
-                    .map(|v| self.vars[v].domain.clone())
+                    .map(|(v, _)| self.vars[v].domain.clone())
                 {
                     Some(Domain::Int { lo, hi }) if hi.abs_diff(lo) < 4096 => (lo..=hi).collect(),
                     _ => {

@@ -64,6 +64,75 @@ pub struct Var {
     pub sense: Option<String>,
 }
 
+/// An array variable (`x: [bool; 4]`, `grid: [[0..=3; 3]; 2]`). Its elements are ordinary
+/// variables of [`Spec::vars`], consecutive from `first` in row-major order and named
+/// `x[0]`, `x[1]`, .. (`grid[1][2]`): a name no identifier can collide with, which cores,
+/// diagnostics and strategies show as it reads.
+#[derive(Clone, Debug)]
+pub struct ArrayVar {
+    /// The array's name as declared.
+    pub name: String,
+    /// The length of each dimension, outermost first (`[[T; 3]; 2]` is `[2, 3]`).
+    pub dims: Vec<usize>,
+    /// The first element in [`Spec::vars`].
+    pub first: VarId,
+    /// Where it was declared.
+    pub span: Span,
+}
+
+impl ArrayVar {
+    /// The number of elements.
+    pub fn len(&self) -> usize {
+        self.dims.iter().product()
+    }
+
+    /// Whether the array has no elements (never, for a checked spec).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The element variables, in row-major order.
+    pub fn elements(&self) -> std::ops::Range<VarId> {
+        self.first..self.first + self.len()
+    }
+
+    /// The indices of the `k`-th element (row-major): `[1, 2]` for `grid[1][2]`.
+    pub fn indices(&self, mut k: usize) -> Vec<usize> {
+        let mut out = vec![0; self.dims.len()];
+        for (slot, d) in out.iter_mut().zip(&self.dims).rev() {
+            let d = (*d).max(1);
+            *slot = k % d;
+            k /= d;
+        }
+        out
+    }
+
+    /// The name of an element: `x[1][2]`.
+    pub fn element_name(name: &str, indices: &[usize]) -> String {
+        let mut s = name.to_string();
+        for i in indices {
+            s.push_str(&format!("[{i}]"));
+        }
+        s
+    }
+}
+
+/// The user-level form of a checked machine: the syntax tree as it came from the front end
+/// (before patterns, defines, loops, quantifiers and arrays are expanded), with the file's
+/// constants and patterns it may use. [`crate::print::to_gr1`] prints it.
+#[derive(Clone, Debug)]
+pub struct Source {
+    /// The file's top-level constants.
+    pub consts: Vec<crate::ast::ConstDecl>,
+    /// The file's own pattern declarations.
+    pub patterns: Vec<crate::ast::PatternDecl>,
+    /// The machine as written.
+    pub machine: crate::ast::Machine,
+    /// How many variables and clauses it checked to: a spec whose lists were changed since
+    /// (a core's restriction, say) no longer matches its source, and prints lowered.
+    pub checked_size: (usize, usize),
+}
+
 /// The six kinds of GR(1) clause.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -425,6 +494,11 @@ pub struct Spec {
     pub vars: Vec<Var>,
     /// All clauses.
     pub clauses: Vec<Clause>,
+    /// The array variables; their elements are in [`Spec::vars`].
+    pub arrays: Vec<ArrayVar>,
+    /// The machine as written, when the spec was checked from a syntax tree (every front
+    /// end does this; a spec built by hand has `None`).
+    pub source: Option<std::rc::Rc<Source>>,
 }
 
 impl Spec {
@@ -451,6 +525,14 @@ impl Spec {
             Domain::Int { lo, hi } => *lo..=*hi,
             Domain::Enum(e) => 0..=(self.enums[*e].variants.len() as i64 - 1),
         }
+    }
+
+    /// The array that variable `v` is an element of, and the element's indices.
+    pub fn array_of(&self, v: VarId) -> Option<(&ArrayVar, Vec<usize>)> {
+        self.arrays
+            .iter()
+            .find(|a| a.elements().contains(&v))
+            .map(|a| (a, a.indices(v - a.first)))
     }
 
     /// A value of variable `v` as the user writes it (`true`, `3`, `Zone::P2`).

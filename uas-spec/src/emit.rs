@@ -41,20 +41,30 @@ pub enum FieldType {
     Unknown,
 }
 
-/// One field of `Inputs` or `Outputs`: a variable of the interface.
+/// One field of `Inputs` or `Outputs`: a variable of the interface, or an array variable
+/// (a Rust array field: `pub x: [bool; 4]`, `pub grid: [[Bounded<0, 3>; 3]; 2]`).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Field {
     /// The variable's name.
     pub name: String,
-    /// The variable in [`Spec::vars`] (absent in stubs built from the syntax tree).
+    /// The variable in [`Spec::vars`] (for an array, its first element; absent in stubs
+    /// built from the syntax tree).
     pub var: Option<VarId>,
-    /// Its Rust type.
+    /// Its Rust type (for an array, the element type).
     pub ty: FieldType,
+    /// For an array, the length of each dimension, outermost first; empty for a scalar.
+    pub dims: Vec<usize>,
     /// For an input with `#[sense(..)]`: the closure (as text) that computes it.
     pub sense: Option<String>,
 }
 
 impl Field {
+    /// The number of spec variables in the field: 1, or the array's element count.
+    pub fn count(&self) -> usize {
+        self.dims.iter().product()
+    }
+
+    /// The value of one element, as the element type's size.
     fn size(&self, enums: &[EnumType]) -> u64 {
         match &self.ty {
             FieldType::Bool => 2,
@@ -87,15 +97,24 @@ pub struct Interface {
 impl Interface {
     /// The interface of a checked spec.
     pub fn from_spec(spec: &Spec, public: bool) -> Interface {
-        let field = |(v, var): (VarId, &crate::core::Var)| Field {
-            name: var.name.clone(),
-            sense: var.sense.clone(),
-            var: Some(v),
-            ty: match &var.domain {
-                Domain::Bool => FieldType::Bool,
-                Domain::Int { lo, hi } => FieldType::Int { lo: *lo, hi: *hi },
-                Domain::Enum(e) => FieldType::Enum(*e),
-            },
+        // An array is one field, at its first element; its other elements are not fields.
+        let field = |(v, var): (VarId, &crate::core::Var)| {
+            let (name, dims) = match spec.array_of(v) {
+                Some((a, _)) if a.first != v => return None,
+                Some((a, _)) => (a.name.clone(), a.dims.clone()),
+                None => (var.name.clone(), Vec::new()),
+            };
+            Some(Field {
+                name,
+                sense: var.sense.clone(),
+                var: Some(v),
+                ty: match &var.domain {
+                    Domain::Bool => FieldType::Bool,
+                    Domain::Int { lo, hi } => FieldType::Int { lo: *lo, hi: *hi },
+                    Domain::Enum(e) => FieldType::Enum(*e),
+                },
+                dims,
+            })
         };
         Interface {
             name: spec.name.clone(),
@@ -103,11 +122,11 @@ impl Interface {
             public,
             docs: spec.docs.clone(),
             enums: spec.enums.clone(),
-            inputs: spec.vars_of(Owner::Env).map(field).collect(),
+            inputs: spec.vars_of(Owner::Env).filter_map(field).collect(),
             outputs: spec
                 .vars_of(Owner::Sys)
                 .filter(|(_, v)| !v.hidden)
-                .map(field)
+                .filter_map(field)
                 .collect(),
         }
     }
@@ -146,7 +165,19 @@ impl Interface {
                 continue;
             };
             for v in &block.vars {
-                let ty = match &v.ty {
+                let mut t = &v.ty;
+                let mut dims = Vec::new();
+                while let TypeExpr::Array(elem, len, _) = t {
+                    match const_int(len) {
+                        Some(n) if (1..=4096).contains(&n) => dims.push(n as usize),
+                        _ => dims.push(0),
+                    }
+                    t = elem;
+                }
+                let known = !dims.contains(&0) && dims.iter().product::<usize>() <= 4096;
+                let ty = match t {
+                    _ if !known => FieldType::Unknown,
+                    TypeExpr::Array(..) => FieldType::Unknown,
                     TypeExpr::Bool(_) => FieldType::Bool,
                     TypeExpr::Range(lo, hi, _) => match (const_int(lo), const_int(hi)) {
                         (Some(lo), Some(hi)) if lo <= hi => FieldType::Int { lo, hi },
@@ -164,6 +195,7 @@ impl Interface {
                     name: v.name.name.clone(),
                     var: None,
                     ty,
+                    dims: if known { dims } else { Vec::new() },
                     sense: v.sense.as_ref().map(|(s, _)| s.clone()),
                 };
                 let list = match block.kind {
@@ -189,9 +221,9 @@ impl Interface {
 
     /// Number of input valuations (saturating).
     pub fn input_count(&self) -> u64 {
-        self.inputs
-            .iter()
-            .fold(1u64, |n, f| n.saturating_mul(f.size(&self.enums)))
+        self.inputs.iter().fold(1u64, |n, f| {
+            (0..f.count()).fold(n, |n, _| n.saturating_mul(f.size(&self.enums)))
+        })
     }
 
     /// Problems that would make the generated code invalid (names that clash with generated
@@ -250,7 +282,8 @@ pub struct ExplicitTable {
     pub next: Vec<u32>,
     /// Initial states, one entry per input.
     pub init: Vec<u32>,
-    /// Per state, the values of the `Outputs` fields.
+    /// Per state, the values of the `Outputs` fields (an array field's elements one by
+    /// one, row-major).
     pub outputs: Vec<Vec<i64>>,
     /// Per state, the goal counter.
     pub goals: Vec<usize>,
@@ -367,7 +400,9 @@ impl ExplicitTable {
                 iface
                     .outputs
                     .iter()
-                    .map(|f| f.var.map_or(0, |v| st.values[v]))
+                    .flat_map(|f| {
+                        (0..f.count()).map(move |k| f.var.map_or(0, |v| st.values[v + k]))
+                    })
                     .collect()
             })
             .collect();
@@ -753,7 +788,7 @@ pub fn generate(m: &MachineCode) -> TokenStream {
 /// feature (the telemetry types).
 fn sense_tokens(iface: &Interface) -> TokenStream {
     let mut sets = Vec::new();
-    for f in &iface.inputs {
+    for f in iface.inputs.iter().filter(|f| f.dims.is_empty()) {
         let Some(text) = &f.sense else { continue };
         let Some(name) = ident(&f.name) else { continue };
         let closure: TokenStream = match text.parse() {
@@ -880,7 +915,17 @@ fn enum_tokens(e: &EnumType) -> TokenStream {
     }
 }
 
+/// The Rust type of a field: the element type, wrapped in one array per dimension.
 fn field_type(f: &Field, enums: &[EnumType]) -> TokenStream {
+    let mut ty = element_type(f, enums);
+    for d in f.dims.iter().rev() {
+        let d = lit_u(*d as u64);
+        ty = quote!([#ty; #d]);
+    }
+    ty
+}
+
+fn element_type(f: &Field, enums: &[EnumType]) -> TokenStream {
     match &f.ty {
         FieldType::Bool => quote!(bool),
         FieldType::Int { lo, hi } => {
@@ -900,14 +945,78 @@ fn struct_tokens(name: &str, doc: &str, fields: &[Field], enums: &[EnumType]) ->
     let items = fields.iter().filter_map(|f| {
         let id = ident(&f.name)?;
         let ty = field_type(f, enums);
-        let doc = format!("`{}`.", f.name);
+        let doc = if f.dims.is_empty() {
+            format!("`{}`.", f.name)
+        } else {
+            let first = vec![0; f.dims.len()];
+            let last: Vec<usize> = f.dims.iter().map(|d| d.saturating_sub(1)).collect();
+            format!(
+                "`{}`: the variables `{}` .. `{}`.",
+                f.name,
+                crate::core::ArrayVar::element_name(&f.name, &first),
+                crate::core::ArrayVar::element_name(&f.name, &last)
+            )
+        };
         Some(quote!(#[doc = #doc] pub #id: #ty))
+    });
+    // `Default` is derived for arrays of at most 32 elements per dimension only.
+    if fields.iter().all(|f| f.dims.iter().all(|d| *d <= 32)) {
+        return quote! {
+            #[doc = #doc]
+            #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+            pub struct #name {
+                #(#items,)*
+            }
+        };
+    }
+    let defaults = fields.iter().filter_map(|f| {
+        let id = ident(&f.name)?;
+        let mut v = quote!(::core::default::Default::default());
+        for d in f.dims.iter().rev() {
+            let d = lit_u(*d as u64);
+            v = quote!([#v; #d]);
+        }
+        Some(quote!(#id: #v))
     });
     quote! {
         #[doc = #doc]
-        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
         pub struct #name {
             #(#items,)*
+        }
+        impl ::core::default::Default for #name {
+            fn default() -> Self {
+                #name { #(#defaults,)* }
+            }
+        }
+    }
+}
+
+/// `base`, `base[0]`, `base[1]`, ..: an access per element of `f`, row-major.
+fn element_accesses(f: &Field, base: &TokenStream) -> Vec<TokenStream> {
+    let mut out = vec![base.clone()];
+    for d in &f.dims {
+        out = out
+            .into_iter()
+            .flat_map(|a| {
+                (0..*d).map(move |i| {
+                    let i = lit_u(i as u64);
+                    quote!(#a[#i])
+                })
+            })
+            .collect();
+    }
+    out
+}
+
+/// The element values of `f` (row-major) as the field's value: nested array literals.
+fn nest(dims: &[usize], values: &[TokenStream]) -> TokenStream {
+    match dims {
+        [] => values.first().cloned().unwrap_or_default(),
+        [_, rest @ ..] => {
+            let stride: usize = rest.iter().product();
+            let rows = values.chunks(stride.max(1)).map(|c| nest(rest, c));
+            quote!([#(#rows),*])
         }
     }
 }
@@ -939,17 +1048,20 @@ fn value_tokens(f: &Field, v: i64, enums: &[EnumType]) -> TokenStream {
     }
 }
 
-/// The code (`value - lo`) of input field `f` of `Inputs` named `i`, as a `u32`.
-fn code_tokens(f: &Field) -> TokenStream {
+/// The codes (`value - lo`) of input field `f` of `Inputs` named `i`, as `u32`s: one, or
+/// one per element of an array, row-major.
+fn input_codes(f: &Field) -> Vec<TokenStream> {
     let Some(id) = ident(&f.name) else {
-        return quote!(0u32);
+        return vec![quote!(0u32); f.count()];
     };
-    match f.ty {
-        FieldType::Bool => quote!((i.#id as u32)),
-        FieldType::Int { .. } => quote!(i.#id.code()),
-        FieldType::Enum(_) => quote!(i.#id.code()),
-        FieldType::Unknown => quote!(0u32),
-    }
+    element_accesses(f, &quote!(i.#id))
+        .into_iter()
+        .map(|a| match f.ty {
+            FieldType::Bool => quote!((#a as u32)),
+            FieldType::Int { .. } | FieldType::Enum(_) => quote!(#a.code()),
+            FieldType::Unknown => quote!(0u32),
+        })
+        .collect()
 }
 
 fn common_impl(name: &Ident, state_ty: TokenStream) -> TokenStream {
@@ -1016,9 +1128,17 @@ fn explicit_tokens(iface: &Interface, name: &Ident, t: &ExplicitTable) -> TokenS
     let n_states = lit_u(t.states as u64);
     let n_inputs = lit_u(t.inputs as u64);
     let outputs = t.outputs.iter().map(|vals| {
-        let fields = iface.outputs.iter().zip(vals).filter_map(|(f, v)| {
+        let mut at = 0;
+        let fields = iface.outputs.iter().filter_map(|f| {
+            let n = f.count();
+            let mine = vals.get(at..at + n).unwrap_or(&[]);
+            at += n;
             let id = ident(&f.name)?;
-            let val = value_tokens(f, *v, &iface.enums);
+            let elems: Vec<TokenStream> = mine
+                .iter()
+                .map(|v| value_tokens(f, *v, &iface.enums))
+                .collect();
+            let val = nest(&f.dims, &elems);
             Some(quote!(#id: #val))
         });
         quote!(Outputs { #(#fields),* })
@@ -1037,10 +1157,11 @@ fn explicit_tokens(iface: &Interface, name: &Ident, t: &ExplicitTable) -> TokenS
     let sizes: Vec<TokenStream> = iface
         .inputs
         .iter()
-        .map(|f| {
+        .flat_map(|f| {
             let s = lit_u(f.size(&iface.enums));
-            let c = code_tokens(f);
-            quote!(k = k * #s + #c as usize;)
+            input_codes(f)
+                .into_iter()
+                .map(move |c| quote!(k = k * #s + #c as usize;))
         })
         .collect();
     let doc = machine_doc(iface, &format!("explicit strategy, {} states", t.states));
@@ -1298,26 +1419,34 @@ fn symbolic_tokens(iface: &Interface, name: &Ident, s: &SymbolicCode) -> TokenSt
     let rt = quote!(::uas_runtime);
     let n_vars = lit_u(s.vars.len() as u64);
     let table = s.table.to_tokens();
-    let set_inputs = iface.inputs.iter().filter_map(|f| {
-        let v = lit_u(f.var? as u64);
-        let c = code_tokens(f);
-        Some(quote!(codes[#v] = #c;))
+    let set_inputs = iface.inputs.iter().flat_map(|f| {
+        let codes = input_codes(f);
+        let first = f.var;
+        codes.into_iter().enumerate().filter_map(move |(k, c)| {
+            let v = lit_u((first? + k) as u64);
+            Some(quote!(codes[#v] = #c;))
+        })
     });
     let out_fields = iface.outputs.iter().filter_map(|f| {
         let id = ident(&f.name)?;
-        let v = lit_u(f.var? as u64);
-        let val = match &f.ty {
-            FieldType::Bool => quote!(c[#v] != 0),
-            FieldType::Int { lo, hi } => {
-                let (lo, hi) = (const_arg(*lo), const_arg(*hi));
-                quote!(::uas_runtime::Bounded::<#lo, #hi>::from_code(c[#v]))
-            }
-            FieldType::Enum(e) => {
-                let t = iface.enums.get(*e).and_then(|t| ident(&t.name))?;
-                quote!(#t::from_code(c[#v]))
-            }
-            FieldType::Unknown => quote!(()),
-        };
+        let first = f.var?;
+        let mut elems = Vec::new();
+        for k in 0..f.count() {
+            let v = lit_u((first + k) as u64);
+            elems.push(match &f.ty {
+                FieldType::Bool => quote!(c[#v] != 0),
+                FieldType::Int { lo, hi } => {
+                    let (lo, hi) = (const_arg(*lo), const_arg(*hi));
+                    quote!(::uas_runtime::Bounded::<#lo, #hi>::from_code(c[#v]))
+                }
+                FieldType::Enum(e) => {
+                    let t = iface.enums.get(*e).and_then(|t| ident(&t.name))?;
+                    quote!(#t::from_code(c[#v]))
+                }
+                FieldType::Unknown => quote!(()),
+            });
+        }
+        let val = nest(&f.dims, &elems);
         Some(quote!(#id: #val))
     });
     let gen = ExprGen { vars: &s.vars };

@@ -18,11 +18,12 @@
 //! const_decl  := "pub"? "const" IDENT (":" IDENT)? "=" expr ";"
 //! var_block   := ("env" | "sys" | "aux") "{" var ("," var)* ","? "}"
 //! var         := doc* ("#" "[" "sense" "(" RUST_CLOSURE ")" "]")? IDENT ":" type ("=" expr)?
-//! type        := "bool" | sum "..=" sum | IDENT
+//! type        := "bool" | sum "..=" sum | IDENT | "[" type ";" sum "]"   -- arrays: variables only
 //! define      := "define" IDENT ("(" (IDENT ":" type),* ")")? "=" expr ";"
 //! assume      := "assume" "{" clause* "}"
 //! guarantee   := "guarantee" "{" clause* "}"
-//! clause      := doc* (IDENT ":")? body
+//! clause      := doc* (label ":")? body
+//! label       := IDENT ("." (IDENT | INT))*           -- `reach`, `sa.report`, `m.1`
 //! body        := "init" expr ";" | "always" expr ";" | "infinitely_often" expr ";"
 //!              | "topology" ("(" "directed" ")")? IDENT "{" edge ("," edge)* ","? "}" ";"?
 //!              | "for" IDENT "in" "[" expr ("," expr)* ","? "]" "{" clause* "}"
@@ -37,11 +38,15 @@
 //! sum         := product (("+" | "-") product)*
 //! product     := unary (("*" | "%") unary)*                  -- `%` by a positive constant
 //! unary       := ("!" | "~") unary | "-" unary | primary
-//! primary     := "true" | "false" | "TRUE" | "FALSE" | INT | path | "(" expr ")"
+//! primary     := atom ("[" expr "]")*               -- indexing: `x[i]`, `grid[r][c]`
+//! atom        := "true" | "false" | "TRUE" | "FALSE" | INT | path | "(" expr ")"
 //!              | IDENT "(" expr,* ")"       -- next, ite, min, max, prev, once, historically,
 //!                                           -- since, triggered, between, held_for,
-//!                                           -- within_last, pending_for, or a define
+//!                                           -- within_last, pending_for, all, any, count,
+//!                                           -- sum, min(x), max(x), or a define
 //!              | "match" expr "{" pattern "=>" expr ("," pattern "=>" expr)* ","? "}"
+//!              | ("forall" | "exists" | "sum" | "count") IDENT "in" sum "..=" sum "{" expr "}"
+//!              | "[" expr ("," expr)* ","? "]"       -- an array value
 //! pattern     := path | "-"? INT | "true" | "false" | "_"
 //! path        := IDENT ("::" IDENT)*
 //! ```
@@ -843,6 +848,22 @@ impl<'a> Parser<'a> {
     }
 
     fn type_expr(&mut self) -> PResult<TypeExpr> {
+        if let Some(Tok::Group(Delimiter::Bracket, inner, open, close)) = self.peek() {
+            // `[T; N]`.
+            let span = open.join(*close);
+            self.pos += 1;
+            let mut sub = self.sub(inner, *close);
+            let elem = sub.nested(span, Self::type_expr)?;
+            if !sub.eat_op(";") {
+                return Err(sub.unexpected("`;` and the array's length (`[T; N]`)"));
+            }
+            let len = sub.sum()?;
+            if !sub.at_end() {
+                return Err(sub.unexpected("`]`"));
+            }
+            self.finish_sub(sub);
+            return Ok(TypeExpr::Array(Box::new(elem), Box::new(len), span));
+        }
         if let Some(s) = self.eat_kw("bool") {
             return Ok(TypeExpr::Bool(s));
         }
@@ -893,15 +914,7 @@ impl<'a> Parser<'a> {
             ));
         }
         let start = self.here();
-        let label = match (self.peek(), self.peek_at(1)) {
-            (Some(Tok::Ident(n, sp)), Some(Tok::Op(":", _)))
-                if !CLAUSE_KEYWORDS.contains(&n.as_str()) =>
-            {
-                self.pos += 2;
-                Some(Ident::new(n.clone(), *sp))
-            }
-            _ => None,
-        };
+        let label = self.label();
         let Some(Tok::Ident(kw, kw_span)) = self.peek() else {
             return Err(
                 self.unexpected("`init`, `always`, `infinitely_often`, `topology` or `for`")
@@ -1040,6 +1053,41 @@ impl<'a> Parser<'a> {
             body,
             span: start.join(self.prev_span()),
         })
+    }
+
+    /// `name:` or `name.part.part:` (parts are names or integers, as in the labels that
+    /// pattern instances get: `sa.report`, `m.1`) before a clause; `None`, consuming nothing,
+    /// if there is no label.
+    fn label(&mut self) -> Option<Ident> {
+        let Some(Tok::Ident(first, sp)) = self.peek() else {
+            return None;
+        };
+        if CLAUSE_KEYWORDS.contains(&first.as_str()) {
+            return None;
+        }
+        let mut name = first.clone();
+        let mut span = *sp;
+        let mut k = 1;
+        while let (Some(Tok::Op(".", _)), Some(part)) = (self.peek_at(k), self.peek_at(k + 1)) {
+            match part {
+                Tok::Ident(p, psp) => {
+                    name.push('.');
+                    name.push_str(p);
+                    span = span.join(*psp);
+                }
+                Tok::Int(v, psp) if *v >= 0 => {
+                    name.push_str(&format!(".{v}"));
+                    span = span.join(*psp);
+                }
+                _ => return None,
+            }
+            k += 2;
+        }
+        if !matches!(self.peek_at(k), Some(Tok::Op(":", _))) {
+            return None;
+        }
+        self.pos += k + 1;
+        Some(Ident::new(name, span))
     }
 
     // --- expressions ----------------------------------------------------------------------
@@ -1227,7 +1275,72 @@ impl<'a> Parser<'a> {
         r
     }
 
+    /// A primary, then any number of `[index]` suffixes.
     fn primary(&mut self) -> PResult<Expr> {
+        let mut e = self.atom()?;
+        let mut n = 0;
+        while let Some(Tok::Group(Delimiter::Bracket, inner, _o, close)) = self.peek() {
+            n += 1;
+            if n > MAX_DEPTH {
+                return Err(Diagnostic::error(
+                    self.here(),
+                    format!("too many indices (more than {MAX_DEPTH})"),
+                ));
+            }
+            self.pos += 1;
+            let mut sub = self.sub(inner, *close);
+            if sub.at_end() {
+                return Err(Diagnostic::error(*close, "expected an index inside `[..]`"));
+            }
+            let i = sub.expr()?;
+            if !sub.at_end() {
+                return Err(sub.unexpected("`]`"));
+            }
+            self.finish_sub(sub);
+            let span = e.span.join(*close);
+            e = Expr::new(ExprKind::Index(Box::new(e), Box::new(i)), span);
+        }
+        Ok(e)
+    }
+
+    /// `forall i in lo..=hi { e }` (and `exists`, `sum`, `count`), after checking that the
+    /// keyword is followed by a name and `in`.
+    fn quantifier(&mut self, q: Quantifier) -> PResult<Expr> {
+        let start = self.bump().unwrap().span();
+        let var = self.ident("the quantified variable")?;
+        self.bump(); // `in`
+        let lo = self.sum()?;
+        if self.is_op("..") {
+            return Err(Diagnostic::error(
+                self.here(),
+                "ranges are inclusive: write `lo..=hi`",
+            ));
+        }
+        self.expect_op("..=")?;
+        let hi = self.sum()?;
+        let (inner, _o, close) = self.group(
+            Delimiter::Brace,
+            &format!("`{{` with the body of `{}`", q.keyword()),
+        )?;
+        let mut sub = self.sub(inner, close);
+        let body = sub.expr()?;
+        if !sub.at_end() {
+            return Err(sub.unexpected("`}`"));
+        }
+        self.finish_sub(sub);
+        Ok(Expr::new(
+            ExprKind::Quant {
+                q,
+                var,
+                lo: Box::new(lo),
+                hi: Box::new(hi),
+                body: Box::new(body),
+            },
+            start.join(close),
+        ))
+    }
+
+    fn atom(&mut self) -> PResult<Expr> {
         let Some(tok) = self.peek() else {
             return Err(self.unexpected("an expression"));
         };
@@ -1250,6 +1363,26 @@ impl<'a> Parser<'a> {
                 }
                 Ok(Expr::new(e.kind, open.join(*close)))
             }
+            Tok::Group(Delimiter::Bracket, inner, open, close) => {
+                // `[a, b, c]`: an array value.
+                self.pos += 1;
+                let mut sub = self.sub(inner, *close);
+                let mut items = Vec::new();
+                while !sub.at_end() {
+                    items.push(sub.expr()?);
+                    if !sub.eat_op(",") && !sub.at_end() {
+                        return Err(sub.unexpected("`,` or `]`"));
+                    }
+                }
+                self.finish_sub(sub);
+                if items.is_empty() {
+                    return Err(Diagnostic::error(
+                        open.join(*close),
+                        "an array value needs at least one element",
+                    ));
+                }
+                Ok(Expr::new(ExprKind::Array(items), open.join(*close)))
+            }
             Tok::Ident(name, sp) => {
                 let sp = *sp;
                 match name.as_str() {
@@ -1263,6 +1396,15 @@ impl<'a> Parser<'a> {
                     }
                     "match" => return self.match_expr(),
                     _ => {}
+                }
+                if let (Some(q), Some(Tok::Ident(..)), Some(Tok::Ident(kw, _))) = (
+                    Quantifier::from_keyword(name),
+                    self.peek_at(1),
+                    self.peek_at(2),
+                ) {
+                    if kw == "in" {
+                        return self.quantifier(q);
+                    }
                 }
                 self.pos += 1;
                 let mut path = vec![Ident::new(name.clone(), sp)];

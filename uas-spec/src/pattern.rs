@@ -439,6 +439,9 @@ impl Subst<'_> {
                 TypeExpr::Range(Box::new(self.expr(a)), Box::new(self.expr(b)), self.at)
             }
             TypeExpr::Named(i) => TypeExpr::Named(Ident::new(i.name.clone(), self.at)),
+            TypeExpr::Array(t, n, _) => {
+                TypeExpr::Array(Box::new(self.ty(t)), Box::new(self.expr(n)), self.at)
+            }
         }
     }
 
@@ -544,6 +547,27 @@ impl Subst<'_> {
                 Box::new(self.expr(a)),
                 vs.iter().map(|v| self.expr(v)).collect(),
             ),
+            ExprKind::Index(a, i) => {
+                ExprKind::Index(Box::new(self.expr(a)), Box::new(self.expr(i)))
+            }
+            ExprKind::Array(xs) => ExprKind::Array(xs.iter().map(|x| self.expr(x)).collect()),
+            ExprKind::Quant {
+                q,
+                var,
+                lo,
+                hi,
+                body,
+            } => {
+                // The bound variable hides a parameter or local of the same name.
+                let inner = self.shadowed(&[(var.clone(), TypeExpr::Bool(var.span))]);
+                ExprKind::Quant {
+                    q: *q,
+                    var: Ident::new(var.name.clone(), self.at),
+                    lo: Box::new(self.expr(lo)),
+                    hi: Box::new(self.expr(hi)),
+                    body: Box::new(inner.expr(body)),
+                }
+            }
         };
         Expr::new(kind, self.at)
     }

@@ -1,12 +1,26 @@
 //! Prints a checked [`core::Spec`] back as `.gr1` text that [`crate::parse::parse_str`] reads
 //! and [`crate::check`] accepts, with the same variables and the same clauses.
 //!
-//! The output is one `machine` (or `monitor`) with its enums, `env`, `sys` and `aux` blocks
-//! (hidden variables, including generated ones such as `__live0`, go in `aux`), then one
-//! `assume` and one `guarantee` block holding every clause in order, generated ones included.
-//! Expressions are printed with as few parentheses as the grammar's precedence allows,
-//! `next(x)` for next values and `Type::Variant` for enum constants. Non-default
-//! initial-state semantics and node limits become `#[gr1(..)]` attributes.
+//! Two forms:
+//!
+//! * **As written** ([`to_gr1`], whenever the spec carries its syntax tree,
+//!   [`Spec::source`], and all its declared names are usable as they are): the machine as the
+//!   user writes it, with its constants, enums, arrays (`x: [bool; 4]`), defines, `for`
+//!   loops, quantifiers (`forall i in 0..=3 { .. }`), past operators (`once(a)`), pattern
+//!   instances (`uas::counter(..)`) and the file's own patterns and constants. This is what
+//!   `uas-spec export FILE.spectra --to gr1` prints for a Spectra spec. A label the grammar
+//!   cannot read becomes a comment above its clause.
+//! * **Lowered** ([`to_gr1_lowered`], and [`to_gr1`] otherwise): one `machine` (or
+//!   `monitor`) with its enums, `env`, `sys` and `aux` blocks (hidden variables, including
+//!   generated ones such as `__live0`, go in `aux`; an array is declared as one and its
+//!   elements written `x[2]`), then one `assume` and one `guarantee` block holding every
+//!   checked clause in order, generated ones included. Expressions are printed with as few
+//!   parentheses as the grammar's precedence allows, `next(x)` for next values and
+//!   `Type::Variant` for enum constants. Non-default initial-state semantics and node
+//!   limits become `#[gr1(..)]` attributes.
+//!
+//! Both re-check to the same variables (names, owners, domains, order) and the same
+//! clauses (kinds and expressions, in order within the assumptions and the guarantees).
 //!
 //! # Names
 //!
@@ -22,13 +36,15 @@
 //!
 //! Variables and enum types share one namespace (as in the checker); variants are made
 //! distinct within their enum. Each renaming is listed in a comment at the top of the
-//! output. Clause labels that are identifiers stay labels (`r4_latch: always ..;`); others,
-//! such as `patrol[P2]` from an expanded `for`, become a `// patrol[P2]` comment above the
-//! clause.
+//! output. Clause labels that the grammar reads (`r4_latch`, `sa.report`, `m.1`) stay labels
+//! (`r4_latch: always ..;`); others, such as `patrol[P2]` from an expanded `for`, become a
+//! `// patrol[P2]` comment above the clause.
 
 use crate::core::{self, ClauseKind, CmpOp, Domain, Expr, InitSemantics, Spec};
 use std::collections::HashSet;
 use std::fmt::Write as _;
+
+mod source;
 
 /// Words that cannot be used as names: Rust keywords (the text may go into a `gr1!` macro),
 /// the language's own words and the built-in functions.
@@ -119,6 +135,19 @@ fn usable(s: &str) -> bool {
         && !RESERVED.contains(&s)
 }
 
+/// Whether `s` can be written as a clause label: a name, then `.name` parts, and at most one
+/// `.123` part, last (`sa.report`, `m.1`; a number in the middle could read as a float).
+pub(crate) fn usable_label(s: &str) -> bool {
+    let parts: Vec<&str> = s.split('.').collect();
+    let number = |p: &str| !p.is_empty() && p.len() < 19 && p.bytes().all(|b| b.is_ascii_digit());
+    let last = parts.len() - 1;
+    usable(parts[0])
+        && parts[1..]
+            .iter()
+            .enumerate()
+            .all(|(i, p)| usable(p) || (number(p) && i + 1 == last))
+}
+
 /// Steps 1-3 of the renaming rule.
 fn sanitize(s: &str) -> String {
     let mut out: String = s
@@ -173,17 +202,35 @@ struct Names {
     vars: Vec<String>,
     enums: Vec<String>,
     variants: Vec<Vec<String>>,
+    /// Per array of the spec, its printed name.
+    arrays: Vec<String>,
 }
 
 impl Names {
     fn of(spec: &Spec) -> Names {
         let mut taken = HashSet::new();
-        // Enum types and variables share a namespace: reserve all usable names of both
-        // before renaming any.
+        // Enum types, variables and arrays share a namespace: reserve all usable names
+        // before renaming any. An array element is named after its array (`x[2]`).
+        let element = |i: usize| spec.arrays.iter().position(|a| a.elements().contains(&i));
         let mut all: Vec<&str> = spec.enums.iter().map(|e| e.name.as_str()).collect();
-        all.extend(spec.vars.iter().map(|v| v.name.as_str()));
+        all.extend(spec.arrays.iter().map(|a| a.name.as_str()));
+        let scalars: Vec<usize> = (0..spec.vars.len())
+            .filter(|&i| element(i).is_none())
+            .collect();
+        all.extend(scalars.iter().map(|&i| spec.vars[i].name.as_str()));
         let mut names = assign(&all, &mut taken);
-        let vars = names.split_off(spec.enums.len());
+        let scalar_names = names.split_off(spec.enums.len() + spec.arrays.len());
+        let arrays = names.split_off(spec.enums.len());
+        let mut scalar_names = scalar_names.into_iter();
+        let vars = (0..spec.vars.len())
+            .map(|i| match element(i) {
+                Some(a) => {
+                    let arr = &spec.arrays[a];
+                    core::ArrayVar::element_name(&arrays[a], &arr.indices(i - arr.first))
+                }
+                None => scalar_names.next().unwrap_or_default(),
+            })
+            .collect();
         let variants = spec
             .enums
             .iter()
@@ -196,12 +243,24 @@ impl Names {
             vars,
             enums: names,
             variants,
+            arrays,
         }
     }
 }
 
-/// Prints a checked spec as a `.gr1` machine (see the module documentation).
+/// Prints a checked spec as a `.gr1` machine: as written when its syntax tree is known and
+/// printable, else lowered (see the module documentation).
 pub fn to_gr1(spec: &Spec) -> String {
+    spec.source
+        .as_deref()
+        .filter(|s| s.checked_size == (spec.vars.len(), spec.clauses.len()))
+        .and_then(|s| source::print(s, spec.init, spec.node_limit))
+        .unwrap_or_else(|| to_gr1_lowered(spec))
+}
+
+/// Prints the checked (lowered) form of a spec as a `.gr1` machine: every clause as the
+/// checker produced it, generated ones included (see the module documentation).
+pub fn to_gr1_lowered(spec: &Spec) -> String {
     let names = Names::of(spec);
     let machine_name = if usable(&spec.name) {
         spec.name.clone()
@@ -235,8 +294,17 @@ pub fn to_gr1(spec: &Spec) -> String {
             }
         }
     }
+    for (a, arr) in spec.arrays.iter().enumerate() {
+        if names.arrays[a] != arr.name {
+            let _ = writeln!(
+                out,
+                "// array `{}` is named `{}` here",
+                arr.name, names.arrays[a]
+            );
+        }
+    }
     for (i, v) in spec.vars.iter().enumerate() {
-        if names.vars[i] != v.name {
+        if names.vars[i] != v.name && spec.array_of(i).is_none() {
             let _ = writeln!(
                 out,
                 "// variable `{}` is named `{}` here",
@@ -293,12 +361,23 @@ pub fn to_gr1(spec: &Spec) -> String {
         }
         let _ = writeln!(out, "    {kw} {{");
         for i in vars {
-            let ty = match &spec.vars[i].domain {
+            let mut ty = match &spec.vars[i].domain {
                 Domain::Bool => "bool".to_string(),
                 Domain::Int { lo, hi } => format!("{lo}..={hi}"),
                 Domain::Enum(e) => names.enums[*e].clone(),
             };
-            let _ = writeln!(out, "        {}: {ty},", names.vars[i]);
+            let mut name = &names.vars[i];
+            if let Some(a) = spec.arrays.iter().position(|a| a.elements().contains(&i)) {
+                let arr = &spec.arrays[a];
+                if arr.first != i {
+                    continue;
+                }
+                for d in arr.dims.iter().rev() {
+                    ty = format!("[{ty}; {d}]");
+                }
+                name = &names.arrays[a];
+            }
+            let _ = writeln!(out, "        {name}: {ty},");
         }
         out.push_str("    }\n");
     }
@@ -322,7 +401,7 @@ pub fn to_gr1(spec: &Spec) -> String {
         for c in clauses {
             let mut label = String::new();
             match &c.label {
-                Some(l) if usable(l) && !c.generated => label = format!("{l}: "),
+                Some(l) if usable_label(l) && !c.generated => label = format!("{l}: "),
                 Some(l) => {
                     let gen = if c.generated { " (generated)" } else { "" };
                     let _ = writeln!(out, "        // {}{gen}", l.replace(['\n', '\r'], " "));
@@ -440,14 +519,25 @@ impl Printer<'_> {
                 format!("{} -> {}", self.expr(a, IMP + 1), self.expr(b, IMP)),
                 IMP,
             ),
-            Expr::Iff(a, b) => (
-                format!("{} <-> {}", self.expr(a, IFF), self.expr(b, IFF + 1)),
-                IFF,
-            ),
-            Expr::Xor(a, b) => (
-                format!("{} ^ {}", self.expr(a, XOR), self.expr(b, XOR + 1)),
-                XOR,
-            ),
+            Expr::Iff(..) | Expr::Xor(..) => {
+                // The parser reads `a <-> b <-> c` as a balanced tree: print a chain flat
+                // only when it has that shape, else with the grouping it has.
+                let (sym, level) = match e {
+                    Expr::Iff(..) => (" <-> ", IFF),
+                    _ => (" ^ ", XOR),
+                };
+                let parts: Vec<String> = if parser_shape(e) {
+                    let mut xs = Vec::new();
+                    chain(e, &mut xs);
+                    xs.iter().map(|x| self.expr(x, level + 1)).collect()
+                } else {
+                    let (Expr::Iff(a, b) | Expr::Xor(a, b)) = e else {
+                        unreachable!("matched above")
+                    };
+                    vec![self.expr(a, level + 1), self.expr(b, level + 1)]
+                };
+                (parts.join(sym), level)
+            }
             Expr::Cmp(op, a, b) => {
                 let ctx = self.enum_of(a).or_else(|| self.enum_of(b));
                 let sym = match op {
@@ -518,6 +608,50 @@ impl Printer<'_> {
             _ => None,
         }
     }
+}
+
+/// Whether `e` and `other` are the same binary operator (`<->` or `^`).
+fn same_op(e: &Expr, other: &Expr) -> bool {
+    matches!(
+        (e, other),
+        (Expr::Iff(..), Expr::Iff(..)) | (Expr::Xor(..), Expr::Xor(..))
+    )
+}
+
+/// The operands of a chain of `<->` (or `^`) rooted at `e`, in order.
+fn chain<'e>(e: &'e Expr, out: &mut Vec<&'e Expr>) {
+    fn go<'e>(root: &Expr, e: &'e Expr, out: &mut Vec<&'e Expr>) {
+        match e {
+            Expr::Iff(a, b) | Expr::Xor(a, b) if same_op(root, e) => {
+                go(root, a, out);
+                go(root, b, out);
+            }
+            _ => out.push(e),
+        }
+    }
+    go(e, e, out);
+}
+
+/// Whether a chain of `<->` (or `^`) has the shape the parser gives it written flat: a
+/// balanced tree whose left half has `n / 2` operands.
+fn parser_shape(e: &Expr) -> bool {
+    fn operands(root: &Expr, e: &Expr) -> usize {
+        match e {
+            Expr::Iff(a, b) | Expr::Xor(a, b) if same_op(root, e) => {
+                operands(root, a) + operands(root, b)
+            }
+            _ => 1,
+        }
+    }
+    fn shape(root: &Expr, e: &Expr) -> bool {
+        match e {
+            Expr::Iff(a, b) | Expr::Xor(a, b) if same_op(root, e) => {
+                operands(root, a) == operands(root, e) / 2 && shape(root, a) && shape(root, b)
+            }
+            _ => true,
+        }
+    }
+    shape(e, e)
 }
 
 #[cfg(test)]
@@ -621,6 +755,8 @@ mod tests {
                     generated: true,
                 },
             ],
+            arrays: Vec::new(),
+            source: None,
         };
         let text = to_gr1(&spec);
         for want in [

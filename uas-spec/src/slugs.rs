@@ -2081,6 +2081,8 @@ mod tests {
                     generated: false,
                 })
                 .collect(),
+            arrays: Vec::new(),
+            source: None,
         }
     }
 

@@ -1,11 +1,11 @@
 //! A front end for Spectra specifications (Maoz and Ringert, SoSyM 2021): `.spectra` text to
-//! [`ast::File`], so that the checker, the solver and every tool behind it take Spectra specs
+//! [`crate::ast::File`], so that the checker, the solver and every tool behind it take Spectra specs
 //! unchanged. `docs/spectra.md` lists what is read and how each construct maps.
 //!
 //! ```text
 //! file      := ("spec" | "module") IDENT ";"? item*
 //! item      := "type" IDENT "=" type ";"
-//!            | ("env" | "sys" | "aux") type IDENT ("=" expr)? ";"
+//!            | ("env" | "sys" | "aux") type ("[" INT "]")* IDENT ("=" expr)? ";"
 //!            | "define" (IDENT ":=" expr ";")+
 //!            | "predicate" IDENT "(" (type IDENT),* ")" (":" expr ";" | "{" expr ";"? "}")
 //!            | ("asm" | "assumption" | "gar" | "guarantee") (IDENT ":")? constraint
@@ -23,6 +23,9 @@
 //! unary     := ("!" | "not" | "-" | "PREV" | "Y" | "ONCE" | "O" | "HISTORICALLY" | "H") unary
 //!            | primary
 //! primary   := "true" | "false" | "TRUE" | "FALSE" | INT | IDENT | IDENT "(" expr,* ")"
+//!            | IDENT ("[" expr "]")* ("." ("all" | "any" | "sum" | "min" | "max"))?
+//!            | ("forall" | "exists") IDENT "in" "Int" "(" INT ".." INT ")" "." expr
+//!            | "if" expr "then" expr "else" expr
 //!            | "next" "(" expr ")" | "(" expr ")"
 //! item      := ... | "monitor" type IDENT "{" (("ini" | "G" | "alw" | "trans")? expr ";")* "}"
 //!            | "counter" IDENT "(" INT ".." INT ")" "{" counter_item* "}"
@@ -31,9 +34,11 @@
 //! ```
 //!
 //! A constraint without a temporal operator is an initial one (Spectra's rule). `//`, `--`
-//! and `/* */` are comments. Constructs of Spectra that are recognized but not read yet
-//! (`import`, `pattern`, arrays, quantifiers, `*`, `/`, `mod`, `weight`, `regexp`) are
-//! spanned errors that say so, never a wrong verdict.
+//! and `/* */` are comments. Arrays (`T[n] x;`, `T[n][m] x;`), indexing, `forall`/`exists`
+//! and `.all`/`.any`/`.sum`/`.min`/`.max` map to our own arrays, quantifiers and aggregates,
+//! so the syntax tree keeps them as written. Constructs of Spectra that are recognized but
+//! not read yet (`/`, `weight`, `regexp`, ..) are spanned errors that say so, never a wrong
+//! verdict.
 
 use crate::ast::*;
 use crate::diag::{Diagnostic, Diagnostics, Span};
@@ -328,20 +333,31 @@ impl P {
         Ok(t)
     }
 
-    /// `[n]` after a variable's type: the array's length, if any.
-    fn array_len(&mut self) -> PResult<Option<i64>> {
-        if !self.eat_op("[") {
-            return Ok(None);
+    /// `[n]`, `[n][m]`, .. after a variable's type: `ty` as an array of those dimensions
+    /// (outermost first), or `ty` itself.
+    fn array_dims(&mut self, ty: TypeExpr) -> PResult<TypeExpr> {
+        let mut dims = Vec::new();
+        while self.eat_op("[") {
+            let (n, sp) = self.int()?;
+            self.expect_op("]")?;
+            if !(1..=4096).contains(&n) {
+                return Err(Diagnostic::error(sp, "an array has 1 to 4096 elements"));
+            }
+            if dims.len() >= 16 {
+                return Err(Diagnostic::error(sp, "an array has at most 16 dimensions"));
+            }
+            dims.push((n, sp));
         }
-        let (n, sp) = self.int()?;
-        self.expect_op("]")?;
-        if !(1..=4096).contains(&n) {
-            return Err(Diagnostic::error(sp, "an array has 1 to 4096 elements"));
+        let mut ty = ty;
+        for (n, sp) in dims.into_iter().rev() {
+            let span = ty.span().join(sp);
+            ty = TypeExpr::Array(
+                Box::new(ty),
+                Box::new(Expr::new(ExprKind::Int(n), sp)),
+                span,
+            );
         }
-        if self.is_op("[") {
-            return Err(self.unsupported(self.here(), "arrays of more than one dimension are"));
-        }
-        Ok(Some(n))
+        Ok(ty)
     }
 
     fn variants(&mut self) -> PResult<Vec<Ident>> {
@@ -711,7 +727,7 @@ impl P {
                     "true" | "TRUE" => return Ok(Expr::new(ExprKind::Bool(true), at)),
                     "false" | "FALSE" => return Ok(Expr::new(ExprKind::Bool(false), at)),
                     "forall" | "exists" => {
-                        // `forall i in Int(a..b). e`: unrolled after parsing.
+                        // `forall i in Int(a..b). e`: our `forall i in a..=b { e }`.
                         let v = self.ident("the quantified variable")?;
                         if !self.eat_kw("in") {
                             return Err(self.unexpected("`in`"));
@@ -731,21 +747,19 @@ impl P {
                         self.expect_op(".")?;
                         let body = self.nested(|p| p.expr())?;
                         let span = at.join(body.span);
-                        let f = if s == "forall" {
-                            "__forall"
+                        let q = if s == "forall" {
+                            Quantifier::Forall
                         } else {
-                            "__exists"
+                            Quantifier::Exists
                         };
                         return Ok(Expr::new(
-                            ExprKind::Call(
-                                Ident::new(f, at),
-                                vec![
-                                    Expr::new(ExprKind::Path(vec![v]), at),
-                                    Expr::new(ExprKind::Int(lo), ls),
-                                    Expr::new(ExprKind::Int(hi), hs),
-                                    body,
-                                ],
-                            ),
+                            ExprKind::Quant {
+                                q,
+                                var: v,
+                                lo: Box::new(Expr::new(ExprKind::Int(lo), ls)),
+                                hi: Box::new(Expr::new(ExprKind::Int(hi), hs)),
+                                body: Box::new(body),
+                            },
                             span,
                         ));
                     }
@@ -768,29 +782,36 @@ impl P {
                     "regexp" => return Err(self.unsupported(at, "`regexp` is")),
                     _ => {}
                 }
-                let me = Expr::new(ExprKind::Path(vec![Ident::new(s.clone(), at)]), at);
-                if self.eat_op("[") {
-                    let idx = self.expr()?;
-                    self.expect_op("]")?;
-                    if self.is_op("[") {
-                        return Err(
-                            self.unsupported(self.here(), "arrays of more than one dimension are")
-                        );
+                let mut me = Expr::new(ExprKind::Path(vec![Ident::new(s.clone(), at)]), at);
+                if self.is_op("[") {
+                    // `x[i]`, `x[i][j]`: our indexing.
+                    let mut n = 0;
+                    while self.eat_op("[") {
+                        n += 1;
+                        if n > MAX_DEPTH {
+                            return Err(Diagnostic::error(
+                                self.prev(),
+                                format!("more than {MAX_DEPTH} indices"),
+                            ));
+                        }
+                        let idx = self.expr()?;
+                        self.expect_op("]")?;
+                        let span = at.join(self.prev());
+                        me = Expr::new(ExprKind::Index(Box::new(me), Box::new(idx)), span);
                     }
-                    let span = at.join(self.prev());
-                    return Ok(Expr::new(
-                        ExprKind::Call(Ident::new("__index", at), vec![me, idx]),
-                        span,
-                    ));
+                    if !self.is_op(".") {
+                        return Ok(me);
+                    }
                 }
                 if self.eat_op(".") {
+                    // `x.all`, `x.sum`, `grid[0].max`: our `all(x)`, `sum(x)`, `max(grid[0])`.
                     let op = self.ident("`sum`, `min`, `max`, `all` or `any`")?;
                     if !["sum", "min", "max", "all", "any"].contains(&op.name.as_str()) {
                         return Err(self.unsupported(op.span, &format!("`.{}` is", op.name)));
                     }
                     let span = at.join(op.span);
                     return Ok(Expr::new(
-                        ExprKind::Call(Ident::new(format!("__{}", op.name), op.span), vec![me]),
+                        ExprKind::Call(Ident::new(op.name.clone(), op.span), vec![me]),
                         span,
                     ));
                 }
@@ -881,8 +902,6 @@ struct Module {
     defines: Vec<Define>,
     assume: Vec<Clause>,
     guarantee: Vec<Clause>,
-    /// Array variables and their lengths.
-    arrays: std::collections::HashMap<String, i64>,
 }
 
 const MAX_IMPORT_DEPTH: usize = 16;
@@ -917,7 +936,6 @@ fn module(
     let mut defines: Vec<Define> = Vec::new();
     let mut assume: Vec<Clause> = Vec::new();
     let mut guarantee: Vec<Clause> = Vec::new();
-    let mut arrays: std::collections::HashMap<String, i64> = Default::default();
     while p.peek().is_some() {
         let at = p.here();
         let start_pos = p.pos;
@@ -953,7 +971,7 @@ fn module(
                     };
                     let var_hint = n_peek.unwrap_or_default();
                     let ty = p.ty(&var_hint, &mut enums)?;
-                    let len = p.array_len()?;
+                    let ty = p.array_dims(ty)?;
                     let n = p.ident("a variable name")?;
                     let init = if p.eat_op("=") { Some(p.expr()?) } else { None };
                     p.expect_op(";")?;
@@ -962,28 +980,13 @@ fn module(
                         "sys" => 1,
                         _ => 2,
                     };
-                    match len {
-                        None => vars[k].push(VarDecl {
-                            docs: Vec::new(),
-                            name: n,
-                            ty,
-                            init,
-                            sense: None,
-                        }),
-                        Some(len) => {
-                            // `x[i]` is the variable `x_i`.
-                            for i in 0..len {
-                                vars[k].push(VarDecl {
-                                    docs: Vec::new(),
-                                    name: Ident::new(format!("{}_{i}", n.name), n.span),
-                                    ty: ty.clone(),
-                                    init: None,
-                                    sense: None,
-                                });
-                            }
-                            arrays.insert(n.name.clone(), len);
-                        }
-                    }
+                    vars[k].push(VarDecl {
+                        docs: Vec::new(),
+                        name: n,
+                        ty,
+                        init,
+                        sense: None,
+                    });
                 }
                 "define" => {
                     p.pos += 1;
@@ -1232,7 +1235,6 @@ fn module(
         defines,
         assume,
         guarantee,
-        arrays,
     })
 }
 
@@ -1351,29 +1353,6 @@ fn finish(mut m: Module, lib: Library) -> Result<File, Diagnostics> {
             &mut m.guarantee
         }) = kept;
     }
-    // Unroll quantifiers and resolve array indexing.
-    let env = std::collections::HashMap::new();
-    for c in m.assume.iter_mut().chain(m.guarantee.iter_mut()) {
-        let exprs: Vec<&mut Expr> = match &mut c.body {
-            ClauseBody::Init(e) | ClauseBody::Always(e) | ClauseBody::InfinitelyOften(e) => {
-                vec![e]
-            }
-            ClauseBody::Use { args, .. } => args.iter_mut().map(|(_, e)| e).collect(),
-            _ => continue,
-        };
-        for e in exprs {
-            match unroll(e, &env, &m.arrays) {
-                Ok(x) => *e = x,
-                Err(d) => errors.push(d),
-            }
-        }
-    }
-    for d in m.defines.iter_mut() {
-        match unroll(&d.body, &env, &m.arrays) {
-            Ok(x) => d.body = x,
-            Err(e) => errors.push(e),
-        }
-    }
     if !errors.is_empty() {
         return Err(Diagnostics(errors));
     }
@@ -1412,162 +1391,6 @@ fn finish(mut m: Module, lib: Library) -> Result<File, Diagnostics> {
     })
 }
 
-/// A constant integer expression's value, with quantified variables bound by `env`.
-fn const_value(e: &Expr, env: &std::collections::HashMap<String, i64>) -> Option<i64> {
-    match &e.kind {
-        ExprKind::Int(v) => Some(*v),
-        ExprKind::Path(p) if p.len() == 1 => env.get(&p[0].name).copied(),
-        ExprKind::Unary(UnOp::Neg, a) => const_value(a, env)?.checked_neg(),
-        ExprKind::Binary(BinOp::Add, a, b) => {
-            const_value(a, env)?.checked_add(const_value(b, env)?)
-        }
-        ExprKind::Binary(BinOp::Sub, a, b) => {
-            const_value(a, env)?.checked_sub(const_value(b, env)?)
-        }
-        _ => None,
-    }
-}
-
-/// Unrolls `forall`/`exists` over their ranges and turns `a[i]` (constant `i`), `a.sum`,
-/// `a.min`, `a.max`, `a.all` and `a.any` into expressions over the elements `a_0`, `a_1`, ..
-fn unroll(
-    e: &Expr,
-    env: &std::collections::HashMap<String, i64>,
-    arrays: &std::collections::HashMap<String, i64>,
-) -> Result<Expr, Diagnostic> {
-    let at = e.span;
-    let elem = |a: &Expr, i: i64| -> Result<Expr, Diagnostic> {
-        let ExprKind::Path(p) = &a.kind else {
-            return Err(Diagnostic::error(a.span, "only a variable can be indexed"));
-        };
-        let Some(&len) = arrays.get(&p[0].name) else {
-            return Err(Diagnostic::error(
-                a.span,
-                format!("`{}` is not an array", p[0].name),
-            ));
-        };
-        if i < 0 || i >= len {
-            return Err(Diagnostic::error(
-                at,
-                format!("index {i} is out of `{}`'s range 0..{}", p[0].name, len - 1),
-            ));
-        }
-        Ok(Expr::new(
-            ExprKind::Path(vec![Ident::new(format!("{}_{i}", p[0].name), a.span)]),
-            at,
-        ))
-    };
-    let kind = match &e.kind {
-        ExprKind::Call(f, args)
-            if (f.name == "__forall" || f.name == "__exists") && args.len() == 4 =>
-        {
-            let ExprKind::Path(v) = &args[0].kind else {
-                unreachable!("built by the parser")
-            };
-            let (lo, hi) = (const_value(&args[1], env), const_value(&args[2], env));
-            let (Some(lo), Some(hi)) = (lo, hi) else {
-                unreachable!("integer literals")
-            };
-            if hi < lo || hi - lo > 4096 {
-                return Err(Diagnostic::error(
-                    at,
-                    "a quantifier ranges over 1 to 4097 values",
-                ));
-            }
-            let mut terms = Vec::new();
-            for k in lo..=hi {
-                let mut inner = env.clone();
-                inner.insert(v[0].name.clone(), k);
-                terms.push(unroll(&args[3], &inner, arrays)?);
-            }
-            let op = if f.name == "__forall" {
-                BinOp::And
-            } else {
-                BinOp::Or
-            };
-            return Ok(balanced(op, terms));
-        }
-        ExprKind::Call(f, args) if f.name == "__index" && args.len() == 2 => {
-            let Some(i) = const_value(&args[1], env) else {
-                return Err(Diagnostic::error(
-                    args[1].span,
-                    "an array index must be a constant or a quantified variable (plus or minus a constant)",
-                ));
-            };
-            return elem(&args[0], i);
-        }
-        ExprKind::Call(f, args)
-            if ["__sum", "__min", "__max", "__all", "__any"].contains(&f.name.as_str())
-                && args.len() == 1 =>
-        {
-            let ExprKind::Path(p) = &args[0].kind else {
-                unreachable!("built by the parser")
-            };
-            let Some(&len) = arrays.get(&p[0].name) else {
-                return Err(Diagnostic::error(
-                    args[0].span,
-                    format!("`{}` is not an array", p[0].name),
-                ));
-            };
-            let items: Vec<Expr> = (0..len)
-                .map(|i| elem(&args[0], i))
-                .collect::<Result<_, _>>()?;
-            return Ok(match f.name.as_str() {
-                "__all" => balanced(BinOp::And, items),
-                "__any" => balanced(BinOp::Or, items),
-                "__sum" => balanced(BinOp::Add, items),
-                name => {
-                    // min / max, folded pairwise.
-                    let g = if name == "__min" { "min" } else { "max" };
-                    let mut it = items.into_iter();
-                    let first = it.next().expect("arrays have an element");
-                    it.fold(first, |acc, x| {
-                        Expr::new(ExprKind::Call(Ident::new(g, at), vec![acc, x]), at)
-                    })
-                }
-            });
-        }
-        ExprKind::Path(p) if p.len() == 1 && env.contains_key(&p[0].name) => {
-            ExprKind::Int(env[&p[0].name])
-        }
-        ExprKind::Path(p) if p.len() == 1 && arrays.contains_key(&p[0].name) => {
-            return Err(Diagnostic::error(
-                at,
-                format!(
-                    "the array `{}` needs an index (or `.all`, `.any`, `.sum`, ..)",
-                    p[0].name
-                ),
-            ))
-        }
-        ExprKind::Unary(op, a) => ExprKind::Unary(*op, Box::new(unroll(a, env, arrays)?)),
-        ExprKind::Binary(op, a, b) => ExprKind::Binary(
-            *op,
-            Box::new(unroll(a, env, arrays)?),
-            Box::new(unroll(b, env, arrays)?),
-        ),
-        ExprKind::Call(f, args) => ExprKind::Call(
-            f.clone(),
-            args.iter()
-                .map(|a| unroll(a, env, arrays))
-                .collect::<Result<_, _>>()?,
-        ),
-        ExprKind::In(a, vs) => ExprKind::In(
-            Box::new(unroll(a, env, arrays)?),
-            vs.iter()
-                .map(|v| unroll(v, env, arrays))
-                .collect::<Result<_, _>>()?,
-        ),
-        ExprKind::Match(sc, arms) => ExprKind::Match(
-            Box::new(unroll(sc, env, arrays)?),
-            arms.iter()
-                .map(|(p, v)| Ok((p.clone(), unroll(v, env, arrays)?)))
-                .collect::<Result<_, Diagnostic>>()?,
-        ),
-        other => other.clone(),
-    };
-    Ok(Expr::new(kind, at))
-}
-
 /// `e` with names replaced by `map` (pattern parameters and fresh locals), at `at`.
 fn subst(e: &Expr, map: &std::collections::HashMap<String, Expr>, at: Span) -> Expr {
     let kind = match &e.kind {
@@ -1596,7 +1419,29 @@ fn subst(e: &Expr, map: &std::collections::HashMap<String, Expr>, at: Span) -> E
                 .map(|(p, v)| (p.clone(), subst(v, map, at)))
                 .collect(),
         ),
-        other => other.clone(),
+        ExprKind::Index(a, i) => {
+            ExprKind::Index(Box::new(subst(a, map, at)), Box::new(subst(i, map, at)))
+        }
+        ExprKind::Array(xs) => ExprKind::Array(xs.iter().map(|x| subst(x, map, at)).collect()),
+        ExprKind::Quant {
+            q,
+            var,
+            lo,
+            hi,
+            body,
+        } => {
+            // The quantified variable hides a parameter of the same name.
+            let mut inner = map.clone();
+            inner.remove(&var.name);
+            ExprKind::Quant {
+                q: *q,
+                var: var.clone(),
+                lo: Box::new(subst(lo, map, at)),
+                hi: Box::new(subst(hi, map, at)),
+                body: Box::new(subst(body, &inner, at)),
+            }
+        }
+        ExprKind::Bool(_) | ExprKind::Int(_) | ExprKind::Path(_) => e.kind.clone(),
     };
     Expr::new(kind, at)
 }

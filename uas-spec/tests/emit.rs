@@ -86,6 +86,68 @@ fn snapshot_expected_unrealizable() {
     ));
 }
 
+#[test]
+fn snapshot_array_machine() {
+    // Array variables become array fields; the tables read and write them element by element.
+    insta::assert_snapshot!(expand_text(
+        r#"
+        #[gr1(export = "gr1")]
+        machine Arbiter {
+            env { req: [bool; 2] }
+            sys { grant: [bool; 2], level: [0..=2; 2] }
+            guarantee {
+                always forall i in 0..=1 { next(grant[i]) -> next(req[i]) };
+                always count(next(grant)) <= 1;
+                always forall i in 0..=1 { next(level[i]) == ite(next(grant[i]), 2, 0) };
+            }
+        }
+        "#
+    ));
+}
+
+#[test]
+fn snapshot_symbolic_array_machine() {
+    insta::assert_snapshot!(expand_text(
+        r#"
+        #[gr1(strategy = "symbolic")]
+        machine Grid {
+            enum Cell { Free, Busy }
+            env { load: [[bool; 2]; 2], pick: 0..=1 }
+            sys { cells: [Cell; 2] }
+            assume { always !all(next(load[1])); }
+            guarantee {
+                always forall r in 0..=1 { next(cells[r]) == Cell::Busy <-> any(next(load[r])) };
+                always next(load[pick][0]) -> next(cells[pick]) == Cell::Busy;
+            }
+        }
+        "#
+    ));
+}
+
+#[test]
+fn a_stub_after_an_error_keeps_its_array_fields() {
+    let text = expand_text(
+        r#"
+        const N: u32 = 3;
+        machine Broken {
+            enum Zone { Home, Field }
+            env { req: [bool; N], grid: [[0..=3; 2]; N - 1] }
+            sys { zones: [Zone; 2], bad: [bool; M] }
+            guarantee { always zones[0] == Home <-> c; }
+        }
+        "#,
+    );
+    assert!(text.contains("compile_error"), "{text}");
+    assert!(text.contains("pub req: [bool; 3],"), "{text}");
+    assert!(
+        text.contains("pub grid: [[::uas_runtime::Bounded<0, 3>; 2]; 2],"),
+        "{text}"
+    );
+    assert!(text.contains("pub zones: [Zone; 2],"), "{text}");
+    // An array whose length is unknown is a unit field, so the user's code sees the name.
+    assert!(text.contains("pub bad: (),"), "{text}");
+}
+
 fn actuator() -> Spec {
     let text = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),

@@ -60,6 +60,19 @@ fn slugs(src: String) -> Result<(), String> {
     })
 }
 
+/// Spectra text through the importer, the checker and the later stages. No base directory
+/// is given, so `import` is an error and no file is read.
+fn spectra(src: String) -> Result<(), String> {
+    on_rustc_stack(move || {
+        let file = uas_spec::spectra::import(&src, "S").map_err(|e| e.to_string())?;
+        let checked = check::check_file(&file).map_err(|e| e.to_string())?;
+        for mut spec in checked.specs {
+            downstream(&mut spec)?;
+        }
+        Ok(())
+    })
+}
+
 fn machine(items: &str) -> String {
     format!("machine M {{ env {{ a: bool }} sys {{ b: bool }} {items} }}")
 }
@@ -236,4 +249,55 @@ fn deep_slugs_infix_formulas_are_errors() {
         "6:",
         "formula nested too deeply (more than 256 levels)",
     );
+}
+
+/// Spectra: `forall i in Int(lo..hi)` checked its range as `hi - lo > 4096` in `i64`. With
+/// bounds near -2^63 and 2^63 the subtraction overflowed: a panic where overflow checks are on
+/// (tests, the fuzz build), and in a release build it wrapped to a small number, so the range
+/// passed and the loop ran for about 2^64 values, until memory ran out. Found by a directed
+/// probe after the `spectra_import` fuzz run (docs/RELIABILITY.md, bug 8).
+#[test]
+fn quantifier_range_that_overflows_is_an_error() {
+    for (lo, hi) in [
+        ("-9223372036854775807", "9223372036854775807"),
+        ("-5000000000000000000", "5000000000000000000"),
+    ] {
+        let src = format!("spec Q sys boolean x; gar G forall i in Int({lo}..{hi}). x;");
+        assert_err(
+            spectra(src),
+            "1:29",
+            "a quantifier ranges over 1 to 4097 values",
+        );
+    }
+}
+
+/// Spectra: quantifiers were unrolled by the front end before the checker's node budget
+/// applied, and nested ones multiply: two `forall` over 4097 values are 16.8 million copies
+/// of the body, built in full (out of memory at 4 GB in a release build, a 10 s timeout in
+/// the fuzz build), from an 80-byte spec. The same with four levels over 64 values, or with
+/// many clauses that are each large (docs/RELIABILITY.md, bug 9).
+#[test]
+fn nested_quantifiers_are_an_error_not_out_of_memory() {
+    let msg = "quantifiers and arrays unroll to more than";
+    let two = "spec Q sys boolean x; gar G forall i in Int(0..4096). forall j in Int(0..4096). x;";
+    assert_err(spectra(two.into()), "1:", msg);
+    let four = "spec Q sys boolean x; gar G forall i in Int(0..63). forall j in Int(0..63). \
+                forall k in Int(0..63). forall l in Int(0..63). x;";
+    assert_err(spectra(four.into()), "1:", msg);
+    // The budget is for the whole spec: 16 clauses of 4097 * 100 copies each.
+    let clause = "gar G forall i in Int(0..4096). forall j in Int(0..99). x;\n";
+    let many = format!("spec Q sys boolean x;\n{}", clause.repeat(16));
+    assert_err(spectra(many), "", msg);
+}
+
+/// Spectra quantifiers within the budget unroll, and the later stages cope.
+#[test]
+fn nested_quantifiers_within_the_budget_are_accepted() {
+    spectra(
+        "spec Q sys boolean[64] a;
+         gar G forall i in Int(0..63). forall j in Int(0..63). a[i] | a[j];
+         gar G forall i in Int(-2..2). exists j in Int(0..4096). a[0] | j = 5 + i;"
+            .into(),
+    )
+    .unwrap();
 }

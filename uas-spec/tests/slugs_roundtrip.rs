@@ -153,9 +153,23 @@ fn slugs_roundtrip(spec: &Spec, what: &str) -> Spec {
     back
 }
 
-/// `.gr1` print -> parse -> check: identical variables and clauses.
+/// `.gr1` print -> parse -> check: identical variables and clauses, with the printer as
+/// written (`print::to_gr1`) and the lowered one (`print::to_gr1_lowered`).
 fn gr1_roundtrip(spec: &Spec, what: &str) -> (Spec, String) {
-    let text = print::to_gr1(spec);
+    let (_, lowered) =
+        gr1_roundtrip_with(spec, &format!("{what} (lowered)"), print::to_gr1_lowered);
+    let (back, text) = gr1_roundtrip_with(spec, what, print::to_gr1);
+    // Printing the re-checked spec lowered gives the same text.
+    assert_eq!(
+        print::to_gr1_lowered(&back),
+        lowered,
+        "{what}: lowered print differs"
+    );
+    (back, text)
+}
+
+fn gr1_roundtrip_with(spec: &Spec, what: &str, printer: fn(&Spec) -> String) -> (Spec, String) {
+    let text = printer(spec);
     let what2 = format!("{what} (gr1 print)");
     let back = parse_check(&text, &what2);
     assert_eq!(back.vars.len(), spec.vars.len(), "{what2}\n{text}");
@@ -315,12 +329,26 @@ fn rich_spec_roundtrips() {
     assert_eq!(back.vars.len(), spec.vars.len());
 
     let (_, printed) = gr1_roundtrip(&spec, "rich");
-    assert!(printed.contains("home: init "), "{printed}");
-    assert!(printed.contains("// patrol[P1]\n"), "{printed}");
-    assert!(printed.contains("aux {"), "{printed}");
-    assert!(printed.contains("#[gr1(init = \"all\")]"), "{printed}");
-    assert!(printed.contains("/// A spec exercising"), "{printed}");
-    assert!(printed.contains("Zone::Home"), "{printed}");
+    let lowered = print::to_gr1_lowered(&spec);
+    assert!(lowered.contains("home: init "), "{lowered}");
+    assert!(lowered.contains("// patrol[P1]\n"), "{lowered}");
+    assert!(lowered.contains("aux {"), "{lowered}");
+    assert!(lowered.contains("#[gr1(init = \"all\")]"), "{lowered}");
+    assert!(lowered.contains("/// A spec exercising"), "{lowered}");
+    assert!(lowered.contains("Zone::Home"), "{lowered}");
+    // As written: the loop, the define, `match` and `in` are kept.
+    for want in [
+        "home: init at == Zone::Home & level == 2 & count == 0;",
+        "for z in [Zone::P1, Zone::P2, Zone::P3] {",
+        "patrol: infinitely_often at == z | alt < 0;",
+        "infinitely_often near(Zone::Home) & next(busy);",
+        "always match req { Zone::Home => !busy, _ => true };",
+        "#[gr1(init = \"all\")]",
+        "/// A spec exercising",
+    ] {
+        assert!(printed.contains(want), "missing {want:?} in\n{printed}");
+    }
+    assert!(!printed.contains("__live"), "{printed}");
 }
 
 #[test]

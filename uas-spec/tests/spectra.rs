@@ -1,7 +1,8 @@
 //! The Spectra front end: the shared Example 1 specs give the verdicts of their structuredslugs
 //! twins; each construct against a hand-written `.gr1` equivalent (same verdict and the same
 //! number of winning states, by the brute-force oracle); Spectra's meaning of `PREV` at step 0;
-//! Spectra -> gr1 -> same verdict; and spanned errors for what is not read.
+//! Spectra -> gr1 -> same verdict, with arrays, quantifiers, counters and past operators
+//! printed as written; and spanned errors for what is not read.
 
 mod oracle;
 
@@ -217,11 +218,11 @@ fn errors(text: &str) -> Vec<String> {
 fn unsupported_constructs_are_spanned_errors_all_at_once() {
     let want = [
         "2:8: `import` needs the importing file's directory; read the spec from a file",
-        "3:15: Spectra arrays of more than one dimension are recognized but not supported yet",
-        "5:27: Spectra `.first` is recognized but not supported yet",
-        "6:9: Spectra integer division is recognized but not supported yet",
-        "7:19: Spectra quantifiers over anything but `Int(a..b)` are recognized but not supported yet",
-        "8:1: Spectra `weight` is recognized but not supported yet",
+        "3:9: Spectra array defines are recognized but not supported yet",
+        "6:27: Spectra `.first` is recognized but not supported yet",
+        "7:9: Spectra integer division is recognized but not supported yet",
+        "8:19: Spectra quantifiers over anything but `Int(a..b)` are recognized but not supported yet",
+        "9:1: Spectra `weight` is recognized but not supported yet",
     ];
     // The lexer stops at the first bad character (`$`), so that one comes alone.
     assert_eq!(
@@ -231,10 +232,11 @@ fn unsupported_constructs_are_spanned_errors_all_at_once() {
     let es = errors(
         "spec E
 import \"DwyerPatterns.spectra\";
+define d[2] := true;
 env boolean[3][2] a;
 sys Int(0..3) n;
 predicate p(boolean a): a.first;
-gar G n / 2 = 2;
+gar G n / 2 = 2 | a[2][1];
 gar G forall x in n. true;
 weight 3 n = 1;",
     );
@@ -572,15 +574,32 @@ fn import_errors_are_reported_at_the_import() {
 }
 
 #[test]
-fn arrays_and_quantifiers_unroll_to_their_elements() {
-    same(
-        "spec Q
+fn arrays_and_quantifiers_map_to_ours() {
+    let spectra_text = "spec Q
          env boolean[3] req; sys boolean[3] grant; sys Int(0..3) busy;
          gar G forall i in Int(0..2). next(grant[i]) -> next(req[i]);
          gar G forall i in Int(0..1). !(grant[i] & grant[i + 1]);
          gar G exists i in Int(0..2). grant[i] | busy = 0;
          gar alw busy = if grant.any then 1 else 0;
-         gar GF req.all -> grant[2];",
+         gar GF req.all -> grant[2];";
+    // Our arrays, quantifiers and aggregates, as the export prints them.
+    same(
+        spectra_text,
+        "machine Q {
+            env { req: [bool; 3] }
+            sys { grant: [bool; 3], busy: 0..=3 }
+            guarantee {
+                always forall i in 0..=2 { next(grant[i]) -> next(req[i]) };
+                always forall i in 0..=1 { !(grant[i] & grant[i + 1]) };
+                always exists i in 0..=2 { grant[i] | busy == 0 };
+                always busy == ite(any(grant), 1, 0);
+                infinitely_often all(req) -> grant[2];
+            }
+        }",
+    );
+    // And unrolled by hand, over scalar variables.
+    same(
+        spectra_text,
         "machine Q {
             env { req_0: bool, req_1: bool, req_2: bool }
             sys { grant_0: bool, grant_1: bool, grant_2: bool, busy: 0..=3 }
@@ -594,22 +613,123 @@ fn arrays_and_quantifiers_unroll_to_their_elements() {
             }
         }",
     );
-    let es =
-        errors("spec Q\nsys boolean[2] g; env Int(0..1) k;\ngar G g[2];\ngar G g[k];\ngar G g;");
-    assert!(
-        es.iter()
-            .any(|e| e.contains("index 2 is out of `g`'s range 0..1")),
-        "{es:#?}"
+    // Two dimensions, rows, a computed index, `.sum`, `.min`, `.max` of integers.
+    same(
+        "spec R
+         env boolean[2][2] g; env Int(0..1) k; env Int(0..2)[2] n;
+         sys boolean x; sys Int(0..4) s;
+         gar G x <-> g[k][1] & g[1].any;
+         gar G s = n.sum & (n.min = 0 | n.max = 2 | x);",
+        "machine R {
+            env { g: [[bool; 2]; 2], k: 0..=1, n: [0..=2; 2] }
+            sys { x: bool, s: 0..=4 }
+            guarantee {
+                always x <-> g[k][1] & any(g[1]);
+                always s == sum(n) & (min(n) == 0 | max(n) == 2 | x);
+            }
+        }",
     );
-    assert!(
-        es.iter()
-            .any(|e| e.contains("an array index must be a constant")),
-        "{es:#?}"
+    let es = errors(
+        "spec Q\nsys boolean[2] g; env Int(0..1) k;\ngar G g[2];\ngar G g[k];\ngar G g;\ngar G g[0][0];",
     );
-    assert!(
-        es.iter()
-            .any(|e| e.contains("the array `g` needs an index")),
-        "{es:#?}"
+    assert_eq!(
+        es,
+        [
+            "3:9: index 2 is out of the range 0..=1 of `g`",
+            "5:7: `g` is an array of 2 elements, not a single value: index it (`g[i]`) or aggregate it (`all`, `any`, `count`, `sum`, `min`, `max`)",
+            "6:7: `g` has one dimension: its elements are single values, not arrays",
+        ]
+    );
+}
+
+/// `export --to gr1` of a Spectra spec: the text a user would write, which checks to the
+/// same game.
+const EXPORTED: &str = "spec Ex
+env boolean[3] req; sys boolean[3] grant; sys Int(0..3) busy;
+env boolean[2][2] grid;
+env boolean tick; env Int(0..2)[2] lvl;
+define anyreq := req.any;
+predicate fair(boolean p): p -> tick;
+gar G forall i in Int(0..2). next(grant[i]) -> next(req[i]);
+gar G forall i in Int(0..1). !(grant[i] & grant[i + 1]);
+gar G exists i in Int(0..2). grant[i] | busy = 0;
+gar alw busy = if grant.any then 1 else 0;
+gar GF req.all -> grant[2];
+gar G grid[0][1] -> (PREV tick | ONCE grant[0]);
+gar G grid[1].all -> busy + lvl.sum < 7 & (tick SINCE grid[1][0] | fair(anyreq));
+counter c(0..3) { c = 0; inc: tick; reset: !tick; overflow: keep; }
+monitor boolean m { !m; G next(m) <-> tick; }
+gar GF c = 0 | m;
+";
+
+#[test]
+fn the_gr1_export_keeps_arrays_quantifiers_counters_and_past_operators() {
+    let a = spectra(EXPORTED);
+    let printed = uas_spec::print::to_gr1(&a);
+    for want in [
+        "machine Ex {",
+        "req: [bool; 3],",
+        "grid: [[bool; 2]; 2],",
+        "lvl: [0..=2; 2],",
+        "define anyreq = any(req);",
+        "define fair(p: bool) = p -> tick;",
+        "always forall i in 0..=2 { next(grant[i]) -> next(req[i]) };",
+        "always forall i in 0..=1 { !(grant[i] & grant[i + 1]) };",
+        "always exists i in 0..=2 { grant[i] | busy == 0 };",
+        "always busy == ite(any(grant), 1, 0);",
+        "infinitely_often all(req) -> grant[2];",
+        "always grid[0][1] -> prev(tick) | once(grant[0]);",
+        "always all(grid[1]) -> busy + sum(lvl) < 7 & (since(tick, grid[1][0]) | fair(anyreq));",
+        "c: uas::counter(value = c, lo = 0, hi = 3, overflow = 0, underflow = 2, inc = tick, reset = !tick);",
+        "aux {\n        c: 0..=3,\n        m: bool,\n    }",
+        "c.ini1: init c == 0;",
+        "m.1: init !m;",
+        "m.2: always next(m) <-> tick;",
+    ] {
+        assert!(printed.contains(want), "missing {want:?} in\n{printed}");
+    }
+    for unwanted in ["req_0", "__", "x_0"] {
+        assert!(!printed.contains(unwanted), "{unwanted:?} in\n{printed}");
+    }
+    let b = gr1(&printed);
+    // The same game: the same variables and clauses, so the same verdict.
+    let names = |s: &Spec| s.vars.iter().map(|v| v.name.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&a), names(&b));
+    let exprs = |s: &Spec| {
+        s.clauses
+            .iter()
+            .map(|c| (c.kind, c.expr.clone()))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(exprs(&a), exprs(&b));
+    assert_eq!(verdict(&a), verdict(&b));
+    assert!(verdict(&a));
+    // Printing the re-checked spec gives the same text.
+    assert_eq!(uas_spec::print::to_gr1(&b), printed);
+
+    // An unrealizable one keeps its verdict too, and the CLI exports the same text.
+    let u = EXPORTED.replace("busy + lvl.sum < 7", "busy + lvl.sum < 0");
+    let a = spectra(&u);
+    let printed = uas_spec::print::to_gr1(&a);
+    assert!(!verdict(&a));
+    assert!(!verdict(&gr1(&printed)));
+    let dir = std::env::temp_dir().join(format!("uas-spectra-export-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("ex.spectra");
+    std::fs::write(&f, &u).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_uas-spec"))
+        .args(["export", f.to_str().unwrap(), "--to", "gr1"])
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(
+        String::from_utf8_lossy(&o.stdout).trim_end(),
+        printed.trim_end()
     );
 }
 
