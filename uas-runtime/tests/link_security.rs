@@ -32,6 +32,14 @@ use uas_runtime::policy::{is_signed, LinkPolicy, Screen, Signer, SigningConfig, 
 use uas_runtime::runner::SafeAction;
 use uas_runtime::telemetry::copter_mode;
 
+/// The tests of this file run one at a time: they measure tick rates and one of them floods
+/// a link, so running them beside each other on a 2-core machine would test the machine.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 const GCS_KEY: &str = "ground station passphrase";
 const AP_KEY: &str = "autopilot passphrase";
 
@@ -211,6 +219,7 @@ fn received(ap: &FakeAutopilot, pred: impl Fn(&MavMessage) -> bool) -> Vec<MavMe
 
 #[test]
 fn signing_on_both_sides_allow_lists_and_replays() {
+    let _serial = serial();
     let dir = temp_dir("sign");
     let gcs_key = key_file(&dir, "gcs.key", GCS_KEY);
     let ap_key = key_file(&dir, "ap.key", AP_KEY);
@@ -342,6 +351,7 @@ fn signing_on_both_sides_allow_lists_and_replays() {
 
 #[test]
 fn bad_keys_and_policies_are_config_errors() {
+    let _serial = serial();
     let ap = FakeAutopilot::start(None);
     let mk = |gcs: LinkPolicy| {
         Guard::new(
@@ -387,6 +397,7 @@ fn bad_keys_and_policies_are_config_errors() {
 
 #[test]
 fn clients_that_vanish_or_crowd_do_not_stop_the_guard() {
+    let _serial = serial();
     let mut ap = FakeAutopilot::start(None);
     let guard = Guard::new(
         GuardConfig::default(),
@@ -457,6 +468,7 @@ fn clients_that_vanish_or_crowd_do_not_stop_the_guard() {
 
 #[test]
 fn a_flood_of_100k_frames_per_second_during_the_patrol_loses_no_alarm() {
+    let _serial = serial();
     let dir = temp_dir("flood");
     let trace = dir.join("trace.jsonl");
     let opts = scenario::Options {
@@ -525,6 +537,7 @@ fn a_flood_of_100k_frames_per_second_during_the_patrol_loses_no_alarm() {
 /// simulated vehicle.
 #[test]
 fn pymavlink_signing_ground_station_through_the_guard() {
+    let _serial = serial();
     let have = Command::new("python3")
         .args(["-c", "import pymavlink"])
         .stdout(Stdio::null())
@@ -689,6 +702,7 @@ impl uas_runtime::runner::Bindings for AuthBindings {
 
 #[test]
 fn the_monitor_reads_the_drop_counters_p11_mutual_authentication() {
+    let _serial = serial();
     let dir = temp_dir("p11");
     let key = key_file(&dir, "gcs.key", GCS_KEY);
     let trace = dir.join("trace.jsonl");
