@@ -193,6 +193,23 @@ impl P {
     fn peek_at(&self, k: usize) -> Option<&T> {
         self.toks.get(self.pos + k).map(|t| &t.t)
     }
+    /// The name declared after the type that starts here (`boolean x`, `Int(0..3) x`,
+    /// `{A, B} x`, `T[4] x`), to name an inline enum after its variable; empty if unclear.
+    fn name_hint(&self) -> String {
+        let mut depth = 0usize;
+        for k in 0..4096 {
+            match self.peek_at(k) {
+                None => break,
+                Some(T::Op(o)) if matches!(*o, "(" | "{" | "[") => depth += 1,
+                Some(T::Op(o)) if matches!(*o, ")" | "}" | "]") => {
+                    depth = depth.saturating_sub(1)
+                }
+                Some(T::Ident(n)) if depth == 0 && k > 0 => return n.clone(),
+                _ => {}
+            }
+        }
+        String::new()
+    }
     fn here(&self) -> Span {
         self.toks.get(self.pos).map_or(self.end, |t| t.span)
     }
@@ -393,10 +410,7 @@ impl P {
         let mut clauses = Vec::new();
         while !self.eat_op("}") {
             if self.eat_kw("var") {
-                let hint = match self.peek_at(1) {
-                    Some(T::Ident(s)) => s.clone(),
-                    _ => String::new(),
-                };
+                let hint = self.name_hint();
                 let t = self.ty(&hint, &mut enums)?;
                 let n = self.ident("a variable name")?;
                 self.expect_op(";")?;
@@ -924,7 +938,11 @@ fn module(
     let mut errors: Vec<Diagnostic> = Vec::new();
     let start = p.here();
     let mut mname = Ident::new(name, start);
+    // Spectra's grammar puts the imports before the `spec` line; a file without imports
+    // starts with it.
+    let mut named = false;
     if p.eat_kw("spec") || p.eat_kw("module") {
+        named = true;
         match p.ident("the spec's name") {
             Ok(n) => mname = n,
             Err(d) => errors.push(d),
@@ -946,6 +964,12 @@ fn module(
                 ));
             };
             match kw.as_str() {
+                "spec" | "module" if !named => {
+                    p.pos += 1;
+                    named = true;
+                    mname = p.ident("the spec's name")?;
+                    p.eat_op(";");
+                }
                 "type" => {
                     p.pos += 1;
                     let n = p.ident("a type name")?;
@@ -965,11 +989,7 @@ fn module(
                 "env" | "sys" | "aux" => {
                     p.pos += 1;
                     // `env boolean x;`: the type, then the name.
-                    let n_peek = match (p.peek(), p.peek_at(1)) {
-                        (Some(T::Ident(_)), Some(T::Ident(n))) => Some(n.clone()),
-                        _ => None,
-                    };
-                    let var_hint = n_peek.unwrap_or_default();
+                    let var_hint = p.name_hint();
                     let ty = p.ty(&var_hint, &mut enums)?;
                     let ty = p.array_dims(ty)?;
                     let n = p.ident("a variable name")?;
@@ -1020,10 +1040,7 @@ fn module(
                     let mut params = Vec::new();
                     if !p.eat_op(")") {
                         loop {
-                            let hint = match p.peek_at(1) {
-                                Some(T::Ident(s)) => s.clone(),
-                                _ => String::new(),
-                            };
+                            let hint = p.name_hint();
                             let t = p.ty(&hint, &mut enums)?;
                             let pn = p.ident("a parameter name")?;
                             params.push((pn, t));
@@ -1093,10 +1110,7 @@ fn module(
                     // `monitor T name { (ini | G | alw | trans)? expr; .. }`: an aux variable
                     // defined by its constraints, which are guarantees.
                     p.pos += 1;
-                    let hint = match p.peek_at(1) {
-                        Some(T::Ident(s)) => s.clone(),
-                        _ => String::new(),
-                    };
+                    let hint = p.name_hint();
                     let ty = p.ty(&hint, &mut enums)?;
                     let n = p.ident("the monitor's name")?;
                     p.expect_op("{")?;
@@ -1147,7 +1161,8 @@ fn module(
                     };
                     let fspan = p.here();
                     p.pos += 1;
-                    p.expect_op(";")?;
+                    // Spectra writes `import "file"` without a `;`; ours has had one.
+                    p.eat_op(";");
                     let Some(dir) = base else {
                         return Err(Diagnostic::error(
                             fspan,

@@ -843,3 +843,39 @@ sys boolean[0] z;",
     let es = errors("spec E\nenv boolean a;\npattern p(x) { alw x; }\ngar p(a, a);");
     assert_eq!(es, ["4:5: pattern `p` takes 1 arguments, 2 given"]);
 }
+
+/// As Spectra's grammar has it (and the tutorial's and benchmarks' files are written):
+/// imports before the `spec` line, without `;`.
+#[test]
+fn imports_come_before_the_spec_line_without_semicolons() {
+    let dir = dir_with(&[
+        ("lib_first.spectra", "pattern held(b) { alw b; }\n"),
+        (
+            "main_first.spectra",
+            "import \"lib_first.spectra\"\nspec First\nenv boolean a;\nsys boolean b;\ngar held(b);\ngar alw a -> b;\n",
+        ),
+    ]);
+    let spec = load(&dir, "main_first.spectra").unwrap();
+    assert_eq!(spec.name, "First");
+    assert!(verdict(&spec));
+    // A second `spec` line is still an error.
+    let e = load(
+        &dir_with(&[("two_specs.spectra", "spec A\nspec B\nsys boolean b;\n")]),
+        "two_specs.spectra",
+    )
+    .unwrap_err();
+    assert!(e.contains("spec"), "{e}");
+}
+
+/// Each inline enum is named after its variable, wherever the variable's name comes.
+#[test]
+fn inline_enums_are_named_after_their_variables() {
+    let spec = spectra(
+        "spec S\nenv {A, B} x;\nsys {C, D} y;\nsys {E, F}[2] zs;\ngar alw y = C;\ngar alw zs[0] = E;\ngar alw x = A -> zs[1] = F;\n",
+    );
+    let names: Vec<&str> = spec.enums.iter().map(|e| e.name.as_str()).collect();
+    for want in ["XType", "YType", "ZsType"] {
+        assert!(names.contains(&want), "{names:?}");
+    }
+    assert!(verdict(&spec));
+}
