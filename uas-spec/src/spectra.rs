@@ -201,9 +201,7 @@ impl P {
             match self.peek_at(k) {
                 None => break,
                 Some(T::Op(o)) if matches!(*o, "(" | "{" | "[") => depth += 1,
-                Some(T::Op(o)) if matches!(*o, ")" | "}" | "]") => {
-                    depth = depth.saturating_sub(1)
-                }
+                Some(T::Op(o)) if matches!(*o, ")" | "}" | "]") => depth = depth.saturating_sub(1),
                 Some(T::Ident(n)) if depth == 0 && k > 0 => return n.clone(),
                 _ => {}
             }
