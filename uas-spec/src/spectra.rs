@@ -11,15 +11,15 @@
 //!            | ("asm" | "assumption" | "gar" | "guarantee") (IDENT ":")? constraint
 //! type      := "boolean" | "Int" "(" INT ".." INT ")" | "{" IDENT ("," IDENT)* "}" | IDENT
 //! constraint:= ("ini")? expr ";" | ("G" | "alw" | "trans") expr ";" | ("GF" | "alwEv") expr ";"
-//! expr      := imp (("<->" | "iff") imp)*
-//! imp       := or (("->" | "implies") imp)?                 -- right-associative
-//! or        := xor (("|" | "or") xor)*
-//! xor       := and ("xor" and)*
+//! expr      := iff (("->" | "implies") expr)?                -- right-associative, loosest
+//! iff       := or (("<->" | "iff") or)*
+//! or        := and (("|" | "or" | "xor") and)*               -- one level, left-associative
 //! and       := past (("&" | "and") past)*
 //! past      := cmp (("S" | "SINCE" | "T" | "TRIGGERED") cmp)*
-//! cmp       := sum (("=" | "!=" | "<" | "<=" | ">" | ">=") sum)? | sum "in" "{" expr,* "}"
+//! cmp       := rem (("=" | "!=" | "<" | "<=" | ">" | ">=") rem)? | rem "in" "{" expr,* "}"
+//! rem       := sum (("mod" | "%") sum)?                      -- `mod` by a positive constant
 //! sum       := product (("+" | "-") product)*
-//! product   := unary (("*" | "mod" | "%") unary)*        -- `mod` by a positive constant
+//! product   := unary ("*" unary)*
 //! unary     := ("!" | "not" | "-" | "PREV" | "Y" | "ONCE" | "O" | "HISTORICALLY" | "H") unary
 //!            | primary
 //! primary   := "true" | "false" | "TRUE" | "FALSE" | INT | IDENT | IDENT "(" expr,* ")"
@@ -557,46 +557,59 @@ impl P {
         r
     }
 
+    /// Spectra's grammar (`TemporalImpExpr`): `->` is the loosest operator (right
+    /// associative), then `<->`.
     fn expr(&mut self) -> PResult<Expr> {
         self.nested(|p| {
-            let mut l = p.imp()?;
-            while p.is_op("<->") || p.is_kw("iff") {
+            let l = p.iff()?;
+            if p.is_op("->") || p.is_kw("implies") {
                 p.pos += 1;
-                let r = p.imp()?;
-                l = bin(BinOp::Iff, l, r);
+                let r = p.expr()?;
+                return Ok(bin(BinOp::Implies, l, r));
             }
             Ok(l)
         })
     }
 
-    fn imp(&mut self) -> PResult<Expr> {
-        let l = self.or()?;
-        if self.is_op("->") || self.is_kw("implies") {
+    fn iff(&mut self) -> PResult<Expr> {
+        let mut l = self.or()?;
+        while self.is_op("<->") || self.is_kw("iff") {
             self.pos += 1;
-            let r = self.nested(|p| p.imp())?;
-            return Ok(bin(BinOp::Implies, l, r));
+            let r = self.or()?;
+            l = bin(BinOp::Iff, l, r);
         }
         Ok(l)
     }
 
+    /// `|`, `or` and `xor` are one level, left associative (`TemporalOrExpr`): `a | b xor c`
+    /// is `(a | b) xor c`.
     fn or(&mut self) -> PResult<Expr> {
-        let mut terms = vec![self.xor()?];
-        while self.is_op("|") || self.is_kw("or") {
-            self.pos += 1;
-            terms.push(self.xor()?);
+        let mut terms = vec![self.and()?];
+        let mut l: Option<Expr> = None;
+        loop {
+            if self.is_op("|") || self.is_kw("or") {
+                self.pos += 1;
+                terms.push(self.and()?);
+            } else if self.is_kw("xor") {
+                self.pos += 1;
+                let left = match l.take() {
+                    Some(x) => balanced(
+                        BinOp::Or,
+                        std::iter::once(x).chain(terms.drain(..)).collect(),
+                    ),
+                    None => balanced(BinOp::Or, std::mem::take(&mut terms)),
+                };
+                let r = self.and()?;
+                l = Some(bin(BinOp::Xor, left, r));
+            } else {
+                break;
+            }
         }
-        Ok(balanced(BinOp::Or, terms))
-    }
-
-    /// `xor` binds tighter than `|` and looser than `&`, as `^` in our language.
-    fn xor(&mut self) -> PResult<Expr> {
-        let mut l = self.and()?;
-        while self.is_kw("xor") {
-            self.pos += 1;
-            let r = self.and()?;
-            l = bin(BinOp::Xor, l, r);
-        }
-        Ok(l)
+        Ok(match l {
+            Some(x) if terms.is_empty() => x,
+            Some(x) => balanced(BinOp::Or, std::iter::once(x).chain(terms).collect()),
+            None => balanced(BinOp::Or, terms),
+        })
     }
 
     fn and(&mut self) -> PResult<Expr> {
@@ -625,7 +638,7 @@ impl P {
     }
 
     fn cmp(&mut self) -> PResult<Expr> {
-        let l = self.sum()?;
+        let l = self.remainder()?;
         let op = match self.peek() {
             Some(T::Op("=")) => BinOp::Eq,
             Some(T::Op("!=")) => BinOp::Ne,
@@ -650,8 +663,20 @@ impl P {
             _ => return Ok(l),
         };
         self.pos += 1;
-        let r = self.sum()?;
+        let r = self.remainder()?;
         Ok(bin(op, l, r))
+    }
+
+    /// `mod` is looser than `+` and `-` (`TemporalRemainderExpr`): `x + 1 mod 3` is
+    /// `(x + 1) mod 3`.
+    fn remainder(&mut self) -> PResult<Expr> {
+        let l = self.sum()?;
+        if self.is_kw("mod") || self.is_op("%") {
+            self.pos += 1;
+            let r = self.sum()?;
+            return Ok(bin(BinOp::Mod, l, r));
+        }
+        Ok(l)
     }
 
     fn sum(&mut self) -> PResult<Expr> {
@@ -675,8 +700,6 @@ impl P {
         loop {
             let op = if self.is_op("*") {
                 BinOp::Mul
-            } else if self.is_kw("mod") || self.is_op("%") {
-                BinOp::Mod
             } else if self.is_op("/") {
                 return Err(self.unsupported(self.here(), "integer division is"));
             } else {

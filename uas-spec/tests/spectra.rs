@@ -879,3 +879,31 @@ fn inline_enums_are_named_after_their_variables() {
     }
     assert!(verdict(&spec));
 }
+
+/// Spectra's grammar (`TemporalImpExpr` .. `TemporalRemainderExpr`): `->` is looser than
+/// `<->`, `xor` is one level with `|` (left-associative), and `mod` is looser than `+`.
+#[test]
+fn precedence_follows_spectras_grammar() {
+    let cases = [
+        ("a -> b <-> c", "a -> (b <-> c)"),
+        ("a <-> b -> c", "(a <-> b) -> c"),
+        ("a | b xor c", "(a | b) ^ c"),
+        ("a xor b | c", "(a ^ b) | c"),
+        ("a & b xor c", "(a & b) ^ c"),
+        ("y = x + 1 mod 3", "y == (x + 1) % 3"),
+        ("y = x * 2 mod 3", "y == (x * 2) % 3"),
+    ];
+    for (sp, ours) in cases {
+        let s = spectra(&format!(
+            "spec S\nenv boolean a;\nenv boolean b;\nenv Int(0..3) x;\nsys boolean c;\nsys Int(0..3) y;\ngar alw {sp};\n"
+        ));
+        let g = gr1(&format!(
+            "machine S {{ env {{ a: bool, b: bool, x: 0..=3 }} sys {{ c: bool, y: 0..=3 }} guarantee {{ always {ours}; }} }}"
+        ));
+        assert_eq!(
+            s.clauses.last().unwrap().expr,
+            g.clauses.last().unwrap().expr,
+            "`{sp}` should read as `{ours}`"
+        );
+    }
+}
