@@ -7,11 +7,12 @@
 mod client;
 #[path = "../examples/secure_patrol/example1.rs"]
 mod example1;
+#[path = "common/pymavlink.rs"]
+mod pymavlink;
 #[path = "../examples/secure_patrol/scenario.rs"]
 mod scenario;
 
 use std::path::PathBuf;
-use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc};
 use std::thread;
@@ -449,19 +450,7 @@ fn malformed_frames_from_the_ground_station_are_counted_and_dropped() {
 /// Python with pymavlink plays ground station and attacker through the guard.
 #[test]
 fn pymavlink_ground_station_and_attacker_through_the_guard() {
-    let have = Command::new("python3")
-        .args(["-c", "import pymavlink"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    if !have {
-        // CI installs pymavlink (.ci/run); there a missing module is a failure.
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "python3 with pymavlink is required in CI (pip install pymavlink)"
-        );
-        eprintln!("SKIPPED pymavlink_ground_station_and_attacker_through_the_guard: python3 or pymavlink missing (pip install pymavlink)");
+    if !pymavlink::available("pymavlink_ground_station_and_attacker_through_the_guard") {
         return;
     }
     let cfg = config();
@@ -496,34 +485,18 @@ fn pymavlink_ground_station_and_attacker_through_the_guard() {
     std::fs::create_dir_all(&dir).unwrap();
     let plan_path = dir.join("plan.json");
     std::fs::write(&plan_path, plan.to_string()).unwrap();
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/pymavlink/gcs_attacker.py");
-    let mut child = Command::new("python3")
-        .arg(&script)
-        .arg(format!("tcp:127.0.0.1:{port}"))
-        .arg(&plan_path)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("python3");
-    // Bounded: kill the script if it hangs.
-    let deadline = Instant::now() + Duration::from_secs(120);
-    while child.try_wait().unwrap().is_none() {
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            break;
-        }
-        thread::sleep(Duration::from_millis(100));
-    }
-    let output = child.wait_with_output().unwrap();
+    let output = pymavlink::run(
+        "gcs_attacker.py",
+        &[
+            format!("tcp:127.0.0.1:{port}"),
+            plan_path.display().to_string(),
+        ],
+        Duration::from_secs(120),
+    );
     stop.store(true, Ordering::Relaxed);
     let r = handle.join().unwrap();
-    let stdout = String::from_utf8_lossy(&output.stdout);
     let stderr = String::from_utf8_lossy(&output.stderr);
-    let result: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap_or(""))
-        .unwrap_or_else(|e| panic!("script output: {e}\n{stdout}\n{stderr}"));
-    for (name, ok) in result["checks"].as_object().expect("checks") {
-        assert_eq!(ok, true, "pymavlink check `{name}` failed: {result:#}");
-    }
+    let result = pymavlink::checks(&output);
     assert!(
         result["checks"].as_object().unwrap().len() >= 15,
         "{result:#}"

@@ -7,13 +7,14 @@
 mod client;
 #[path = "../examples/secure_patrol/example1.rs"]
 mod example1;
+#[path = "common/pymavlink.rs"]
+mod pymavlink;
 #[path = "../examples/secure_patrol/scenario.rs"]
 mod scenario;
 
 use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc};
 use std::thread;
@@ -538,18 +539,7 @@ fn a_flood_of_100k_frames_per_second_during_the_patrol_loses_no_alarm() {
 #[test]
 fn pymavlink_signing_ground_station_through_the_guard() {
     let _serial = serial();
-    let have = Command::new("python3")
-        .args(["-c", "import pymavlink"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    if !have {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "python3 with pymavlink is required in CI (pip install pymavlink)"
-        );
-        eprintln!("SKIPPED pymavlink_signing_ground_station_through_the_guard: pymavlink missing");
+    if !pymavlink::available("pymavlink_signing_ground_station_through_the_guard") {
         return;
     }
     let dir = temp_dir("pysign");
@@ -582,33 +572,15 @@ fn pymavlink_signing_ground_station_through_the_guard() {
     .unwrap();
     let port = guard.gcs_addr(0).unwrap().port();
     let (stop, handle) = spawn_guard(guard, Duration::from_secs(90));
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/pymavlink/signed_gcs.py");
-    let mut child = Command::new("python3")
-        .arg(&script)
-        .arg(format!("tcp:127.0.0.1:{port}"))
-        .arg(&hex)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("python3");
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while child.try_wait().unwrap().is_none() {
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            break;
-        }
-        thread::sleep(Duration::from_millis(100));
-    }
-    let output = child.wait_with_output().unwrap();
+    let output = pymavlink::run(
+        "signed_gcs.py",
+        &[format!("tcp:127.0.0.1:{port}"), hex.clone()],
+        Duration::from_secs(60),
+    );
     stop.store(true, Ordering::Relaxed);
     let r = handle.join().unwrap();
-    let stdout = String::from_utf8_lossy(&output.stdout);
     let stderr = String::from_utf8_lossy(&output.stderr);
-    let result: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap_or(""))
-        .unwrap_or_else(|e| panic!("script output: {e}\n{stdout}\n{stderr}"));
-    for (name, ok) in result["checks"].as_object().expect("checks") {
-        assert_eq!(ok, true, "pymavlink check `{name}` failed: {result:#}");
-    }
+    pymavlink::checks(&output);
     assert!(output.status.success(), "{stderr}");
     let (_, gcs) = &r.links[1];
     assert!(

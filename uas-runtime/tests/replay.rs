@@ -7,6 +7,8 @@
 mod client;
 #[path = "../examples/secure_patrol/example1.rs"]
 mod example1;
+#[path = "common/pymavlink.rs"]
+mod pymavlink;
 #[path = "../examples/secure_patrol/scenario.rs"]
 mod scenario;
 
@@ -569,37 +571,20 @@ fn binary_exit_codes_and_errors() {
 // ---------------------------------------------------------------------------------------------
 // (d) pymavlink's logs.
 
-fn have_pymavlink() -> bool {
-    Command::new("python3")
-        .args(["-c", "import pymavlink"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success())
-}
-
 #[test]
 fn pymavlink_tlog_reads_back() {
-    if !have_pymavlink() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "python3 with pymavlink is required in CI (pip install pymavlink)"
-        );
-        eprintln!("SKIPPED pymavlink_tlog_reads_back: python3 or pymavlink missing (pip install pymavlink)");
+    if !pymavlink::available("pymavlink_tlog_reads_back") {
         return;
     }
     // Ours, for pymavlink to read.
     let ours = tmp("ours.tlog");
     write_flight(&ours, false, copter_mode::GUIDED);
     let theirs = tmp("pymavlink.tlog");
-    let script =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/pymavlink/tlog_roundtrip.py");
-    let o = Command::new("python3")
-        .arg(&script)
-        .arg(&theirs)
-        .arg(&ours)
-        .output()
-        .expect("python3");
+    let o = pymavlink::run(
+        "tlog_roundtrip.py",
+        &[theirs.display().to_string(), ours.display().to_string()],
+        Duration::from_secs(60),
+    );
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
         o.status.success(),
