@@ -472,6 +472,10 @@ struct Checker<'a> {
     array_list: Vec<core::ArrayVar>,
     /// Nesting of quantifiers being unrolled (for the message when the budget runs out).
     unrolling: usize,
+    /// The enum type a bare variant shared by several enums is read as: set while checking
+    /// one operand of `==`, `!=`, a comparison or `in` whose other operand has that type
+    /// (`mot == SLEEP` with `mot: MotorMode`), as Spectra resolves its enum literals.
+    enum_hint: Option<usize>,
 }
 
 /// How deeply expressions may nest once defines are expanded and arguments substituted (the
@@ -618,6 +622,7 @@ fn check_machine(
         arrays: HashMap::new(),
         array_list: Vec::new(),
         unrolling: 0,
+        enum_hint: None,
     };
     let mut taken: HashMap<String, Span> = HashMap::new();
     let mut claim = |ck: &mut Checker, id: &Ident, what: &str| -> bool {
@@ -1455,8 +1460,11 @@ impl<'a> Checker<'a> {
                 self.array_equality(*op == BinOp::Eq, a, b, e.span, in_next, scope)
             }
             ExprKind::Binary(op, a, b) => {
-                let l = self.expr(a, in_next, scope);
-                let r = self.expr(b, in_next, scope);
+                let (l, r) = if op.is_comparison() {
+                    self.operands_with_hint(a, b, in_next, scope)
+                } else {
+                    (self.expr(a, in_next, scope), self.expr(b, in_next, scope))
+                };
                 let ((x, tx), (y, ty)) = (l?, r?);
                 match op {
                     BinOp::And | BinOp::Or | BinOp::Implies | BinOp::Iff | BinOp::Xor => {
@@ -1497,11 +1505,14 @@ impl<'a> Checker<'a> {
                         Some((self.equality(x, y, tx, *op == BinOp::Eq), Ty::Bool))
                     }
                     BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge => {
-                        if tx != Ty::Int || ty != Ty::Int {
+                        // Integers, or two values of one enum (in declaration order).
+                        let ordered = matches!((tx, ty), (Ty::Int, Ty::Int))
+                            || matches!((tx, ty), (Ty::Enum(a), Ty::Enum(b)) if a == b);
+                        if !ordered {
                             let (an, bn) = (self.ty_name(tx), self.ty_name(ty));
                             self.err(
                                 e.span,
-                                format!("`{}` compares integers, found {an} and {bn}", op.symbol()),
+                                format!("`{}` compares integers or two values of one enum, found {an} and {bn}", op.symbol()),
                             );
                             return None;
                         }
@@ -1547,7 +1558,13 @@ impl<'a> Checker<'a> {
                 let mut alts = Vec::new();
                 let mut ok = true;
                 for s in set {
-                    match self.expr(s, in_next, scope) {
+                    let checked = match tx {
+                        Ty::Enum(t) if self.is_shared_variant(s, scope) => {
+                            self.expr_with_hint(s, t, in_next, scope)
+                        }
+                        _ => self.expr(s, in_next, scope),
+                    };
+                    match checked {
                         Some((y, ty)) if self.same_type(tx, ty, s.span) => {
                             if let Some(v) = self.var_of_ast(a, scope) {
                                 self.range_check_eq(v, s, s.span);
@@ -1577,6 +1594,66 @@ impl<'a> Checker<'a> {
                 body,
             } => self.quantifier(*q, var, lo, hi, body, e.span, in_next, scope),
         }
+    }
+
+    /// Whether `e` is a bare name that only a variant of several enums can mean (no
+    /// variable, define, constant or parameter has it).
+    fn is_shared_variant(&self, e: &ast::Expr, scope: &Scope) -> bool {
+        let ExprKind::Path(p) = &e.kind else {
+            return false;
+        };
+        let [id] = p.as_slice() else {
+            return false;
+        };
+        let n = &id.name;
+        !scope.contains_key(n)
+            && !self.var_index.contains_key(n)
+            && !self.arrays.contains_key(n)
+            && !self.defines.contains_key(n)
+            && !self.consts.contains_key(n)
+            && self.enums.iter().filter(|t| t.variants.contains(n)).count() > 1
+    }
+
+    /// [`Checker::expr`] of `e`, reading a shared bare variant as one of enum `t`.
+    fn expr_with_hint(
+        &mut self,
+        e: &ast::Expr,
+        t: usize,
+        in_next: bool,
+        scope: &Scope,
+    ) -> Option<(Expr, Ty)> {
+        let saved = self.enum_hint.replace(t);
+        let r = self.expr(e, in_next, scope);
+        self.enum_hint = saved;
+        r
+    }
+
+    /// The two operands of a comparison; a shared bare variant on one side takes its enum
+    /// from the other side's type.
+    #[allow(clippy::type_complexity)]
+    fn operands_with_hint(
+        &mut self,
+        a: &ast::Expr,
+        b: &ast::Expr,
+        in_next: bool,
+        scope: &Scope,
+    ) -> (Option<(Expr, Ty)>, Option<(Expr, Ty)>) {
+        if self.is_shared_variant(a, scope) && !self.is_shared_variant(b, scope) {
+            let r = self.expr(b, in_next, scope);
+            let l = match r {
+                Some((_, Ty::Enum(t))) => self.expr_with_hint(a, t, in_next, scope),
+                _ => self.expr(a, in_next, scope),
+            };
+            return (l, r);
+        }
+        let l = self.expr(a, in_next, scope);
+        let r = match l {
+            Some((_, Ty::Enum(t))) if self.is_shared_variant(b, scope) => {
+                self.expr_with_hint(b, t, in_next, scope)
+            }
+            _ => self.expr(b, in_next, scope),
+        };
+        (l, r)
     }
 
     fn path(
@@ -1663,10 +1740,16 @@ impl<'a> Checker<'a> {
                 ConstVal::Bool(b) => (Expr::Bool(*b), Ty::Bool),
             });
         }
-        // A bare variant, if exactly one enum has it.
-        let owners: Vec<usize> = (0..self.enums.len())
+        // A bare variant, if exactly one enum has it (or the enum of the other operand,
+        // `enum_hint`, is one of several that have it).
+        let mut owners: Vec<usize> = (0..self.enums.len())
             .filter(|&e| self.enums[e].variants.contains(&id.name))
             .collect();
+        if let Some(t) = self.enum_hint.take() {
+            if owners.len() > 1 && owners.contains(&t) {
+                owners = vec![t];
+            }
+        }
         match owners.as_slice() {
             [e] => {
                 let idx = self.enums[*e]
@@ -2303,6 +2386,9 @@ impl Checker<'_> {
         for (a, pname) in args.iter().zip(names) {
             let at = self.written_at(a, scope);
             match self.expr(a, false, scope) {
+                // Spectra's `PREV(next(c) - c = 1)`: `prev` reads its argument one step
+                // back, where `next(c)` is `c` now (lowered below).
+                Some((x, Ty::Bool)) if x.mentions_next() && op == PastOp::Prev => xs.push(x),
                 Some((x, Ty::Bool)) if x.mentions_next() => {
                     self.err(
                         at,
@@ -2354,6 +2440,15 @@ impl Checker<'_> {
             return None;
         }
         let value = match op.memory(k) {
+            // `prev(p)` with `next` in `p`: false at step 0, and after it `p` with `next(v)`
+            // read as `v` and `v` as its value one step back.
+            Some(_) if op == PastOp::Prev && xs[0].mentions_next() => {
+                if at_step0 || self.ctx == Ctx::Free {
+                    Expr::Bool(false)
+                } else {
+                    self.prev_of_step(&xs[0], span)
+                }
+            }
             None => xs[0].clone(),
             // In `init` clauses the operator is read at step 0, where the memory has its
             // initial value: no variable is needed (nor in a define checked on its own).
@@ -2483,6 +2578,87 @@ impl Checker<'_> {
             });
         }
         self.memory.insert(var, update);
+        self.op_cache.insert(key, var);
+        var
+    }
+
+    /// `prev(p)` for a `p` that uses `next`, after step 0: `p` one step back, i.e. `next(v)`
+    /// read as `v` and `v` as a memory variable holding `v`'s previous value, conjoined with
+    /// "this is not step 0" (`prev(true)`).
+    fn prev_of_step(&mut self, p: &Expr, span: Span) -> Expr {
+        let mut now = Vec::new();
+        p.visit_vars(&mut |v, next| {
+            if !next && !now.contains(&v) {
+                now.push(v);
+            }
+        });
+        let copies: HashMap<usize, usize> = now
+            .into_iter()
+            .map(|v| (v, self.copy_var(v, span)))
+            .collect();
+        let back = p.map_vars(&|v, next| {
+            if next {
+                Expr::Var {
+                    var: v,
+                    next: false,
+                }
+            } else {
+                Expr::Var {
+                    var: copies[&v],
+                    next: false,
+                }
+            }
+        });
+        let started = self.memory_var(PastOp::Prev, 1, &[Expr::Bool(true)], Domain::Bool, 0, span);
+        Expr::And(vec![
+            Expr::Var {
+                var: started,
+                next: false,
+            },
+            back,
+        ])
+    }
+
+    /// A memory variable that holds `v`'s value of the step before (its value at step 0 is
+    /// the domain's first, and is never read: see [`Checker::prev_of_step`]).
+    fn copy_var(&mut self, v: usize, span: Span) -> usize {
+        let key = format!("copy {v}");
+        if let Some(&var) = self.op_cache.get(&key) {
+            return var;
+        }
+        let domain = self.vars[v].domain.clone();
+        let var = self.vars.len();
+        let name = format!("__prev_value{}", self.next_op);
+        self.next_op += 1;
+        self.vars.push(core::Var {
+            name: name.clone(),
+            owner: Owner::Sys,
+            domain: domain.clone(),
+            hidden: true,
+            span,
+            sense: None,
+        });
+        let m_next = Expr::Var { var, next: true };
+        let now = Expr::Var {
+            var: v,
+            next: false,
+        };
+        let step = match domain {
+            Domain::Bool => Expr::Iff(Box::new(m_next), Box::new(now.clone())),
+            _ => Expr::Cmp(CmpOp::Eq, Box::new(m_next), Box::new(now.clone())),
+        };
+        let mut what = format!("the previous value of `{}`", self.vars[v].name);
+        if span.is_known() {
+            what += &format!(" at line {}", span.line);
+        }
+        self.clauses.push(core::Clause {
+            kind: ClauseKind::SysSafety,
+            label: Some(format!("{what} ({name}, step)")),
+            span,
+            expr: step,
+            generated: true,
+        });
+        self.memory.insert(var, now);
         self.op_cache.insert(key, var);
         var
     }

@@ -184,6 +184,9 @@ struct P {
     pos: usize,
     depth: usize,
     end: Span,
+    /// `type T = Int(a..b);` and `type T = boolean;`: the type each alias stands for (enum
+    /// aliases `type T = {A, B}` are enums of their own).
+    aliases: std::collections::HashMap<String, TypeExpr>,
 }
 
 impl P {
@@ -324,17 +327,26 @@ impl P {
         } else if self.is_kw("Int") {
             self.pos += 1;
             self.expect_op("(")?;
-            let (lo, ls) = self.int()?;
+            let lo = self.bound()?;
             self.expect_op("..")?;
-            let (hi, hs) = self.int()?;
+            let hi = self.bound()?;
             self.expect_op(")")?;
-            TypeExpr::Range(
-                Box::new(Expr::new(ExprKind::Int(lo), ls)),
-                Box::new(Expr::new(ExprKind::Int(hi), hs)),
-                at.join(self.prev()),
-            )
+            TypeExpr::Range(Box::new(lo), Box::new(hi), at.join(self.prev()))
         } else if self.is_op("{") {
             let variants = self.variants()?;
+            // Variables declared with the same values (`env {MOVE, SLEEP} a; sys {MOVE,
+            // SLEEP} b;`) share one type, so that `a = b` compares them value by value, as
+            // Spectra does.
+            let same = |e: &&EnumDecl| {
+                e.variants.len() == variants.len()
+                    && e.variants
+                        .iter()
+                        .zip(&variants)
+                        .all(|(a, b)| a.name == b.name)
+            };
+            if let Some(e) = enums.iter().find(same) {
+                return Ok(TypeExpr::Named(Ident::new(e.name.name.clone(), at)));
+            }
             let name = format!("{}Type", capitalize(var));
             enums.push(EnumDecl {
                 name: Ident::new(name.clone(), at),
@@ -343,9 +355,24 @@ impl P {
             });
             TypeExpr::Named(Ident::new(name, at))
         } else {
-            TypeExpr::Named(self.ident("a type (`boolean`, `Int(a..b)`, `{A, B}` or a type name)")?)
+            let n = self.ident("a type (`boolean`, `Int(a..b)`, `{A, B}` or a type name)")?;
+            match self.aliases.get(&n.name) {
+                Some(t) => t.clone(),
+                None => TypeExpr::Named(n),
+            }
         };
         Ok(t)
+    }
+
+    /// A bound of `Int(a..b)`: an integer, or the name of a define whose body is one.
+    fn bound(&mut self) -> PResult<Expr> {
+        if let Some(T::Ident(_)) = self.peek() {
+            let n = self.ident("an integer")?;
+            let at = n.span;
+            return Ok(Expr::new(ExprKind::Path(vec![n]), at));
+        }
+        let (v, at) = self.int()?;
+        Ok(Expr::new(ExprKind::Int(v), at))
     }
 
     /// `[n]`, `[n][m]`, .. after a variable's type: `ty` as an array of those dimensions
@@ -955,6 +982,7 @@ fn module(
         pos: 0,
         depth: 0,
         end,
+        aliases: Default::default(),
     };
     let mut errors: Vec<Diagnostic> = Vec::new();
     let start = p.here();
@@ -1003,7 +1031,13 @@ fn module(
                             span: at.join(p.prev()),
                         });
                     } else {
-                        return Err(p.unsupported(p.here(), "type aliases other than `{A, B, ..}` are"));
+                        // `type T = Int(a..b);`, `type T = boolean;`, `type T = U;`: read at
+                        // each use as the type it names.
+                        let t = p.ty(&n.name, &mut enums)?;
+                        if p.is_op("[") {
+                            return Err(p.unsupported(p.here(), "array type aliases are"));
+                        }
+                        p.aliases.insert(n.name.clone(), t);
                     }
                     p.expect_op(";")?;
                 }
@@ -1394,7 +1428,27 @@ fn finish(mut m: Module, lib: Library) -> Result<File, Diagnostics> {
     }
     let mut enums = lib.enums;
     enums.extend(m.enums);
-    let mut items: Vec<MachineItem> = enums.into_iter().map(MachineItem::Enum).collect();
+    // A define whose body is an integer (`define upper := 8;`) is a constant: it can bound
+    // a type (`Int(0..upper)`) and a quantifier's range.
+    let (consts, mut m_defines): (Vec<Define>, Vec<Define>) = m
+        .defines
+        .into_iter()
+        .partition(|d| d.params.is_empty() && !d.has_parens && int_literal(&d.body).is_some());
+    let mut items: Vec<MachineItem> = consts
+        .into_iter()
+        .map(|d| {
+            MachineItem::Const(ConstDecl {
+                value: Expr::new(
+                    ExprKind::Int(int_literal(&d.body).unwrap_or(0)),
+                    d.body.span,
+                ),
+                name: d.name,
+                ty: None,
+                span: d.span,
+            })
+        })
+        .collect();
+    items.extend(enums.into_iter().map(MachineItem::Enum));
     for (k, vs) in m.vars.into_iter().enumerate() {
         if vs.is_empty() {
             continue;
@@ -1407,7 +1461,7 @@ fn finish(mut m: Module, lib: Library) -> Result<File, Diagnostics> {
         }));
     }
     let mut defines = lib.defines;
-    defines.extend(m.defines);
+    defines.append(&mut m_defines);
     items.extend(defines.into_iter().map(MachineItem::Define));
     items.push(MachineItem::Assume(m.assume));
     items.push(MachineItem::Guarantee(m.guarantee));
@@ -1428,6 +1482,15 @@ fn finish(mut m: Module, lib: Library) -> Result<File, Diagnostics> {
 }
 
 /// `e` with names replaced by `map` (pattern parameters and fresh locals), at `at`.
+/// The value of an integer literal, possibly negated.
+fn int_literal(e: &Expr) -> Option<i64> {
+    match &e.kind {
+        ExprKind::Int(v) => Some(*v),
+        ExprKind::Unary(UnOp::Neg, a) => int_literal(a).map(|v| -v),
+        _ => None,
+    }
+}
+
 fn subst(e: &Expr, map: &std::collections::HashMap<String, Expr>, at: Span) -> Expr {
     let kind = match &e.kind {
         ExprKind::Path(p) if p.len() == 1 => {

@@ -907,3 +907,74 @@ fn precedence_follows_spectras_grammar() {
         );
     }
 }
+
+/// Spectra reads a bare enum value by the type of the other operand (`b = SLEEP` with `b` of
+/// a type that has `SLEEP`), and compares variables declared with the same value list value
+/// by value: such inline enums share one type here.
+#[test]
+fn enum_values_take_the_other_operands_type() {
+    let s = "spec S\nenv {MOVE, SLEEP} a;\nsys {MOVE, SLEEP} b;\nsys {SEEK, STOP, SLEEP} c;\n\
+             gar alw next(b) = a;\ngar alw c = SLEEP <-> b = SLEEP;\ngar alw c in {STOP, SLEEP};\n\
+             gar alwEv c != SLEEP;\n";
+    let g = "machine S { enum AType { MOVE, SLEEP } enum CType { SEEK, STOP, SLEEP }\n\
+             env { a: AType } sys { b: AType, c: CType }\n\
+             guarantee { always next(b) == a; always (c == CType::SLEEP) <-> (b == AType::SLEEP);\n\
+             always c == CType::STOP | c == CType::SLEEP; infinitely_often c != CType::SLEEP; } }";
+    same(s, g);
+    let spec = spectra(s);
+    let names: Vec<&str> = spec.enums.iter().map(|e| e.name.as_str()).collect();
+    assert_eq!(names, ["AType", "CType"], "`b` shares `a`'s type");
+    // Unrealizable: the environment sleeps forever.
+    assert!(!verdict(&spec));
+    // Two named types with one value each side still need the other operand.
+    let e = errors(
+        "spec S\ntype P = {ON, OFF};\ntype Q = {ON, OFF};\nsys P p;\nsys Q q;\ngar alw ON = ON;\n",
+    );
+    assert!(
+        e.iter()
+            .any(|m| m.contains("`ON` is ambiguous; write one of `P::ON`, `Q::ON`")),
+        "{e:?}"
+    );
+}
+
+/// `type T = Int(a..b);` stands for its range wherever `T` is used, and a define whose body
+/// is an integer is a constant that may bound a range.
+#[test]
+fn int_type_aliases_and_integer_defines() {
+    same(
+        "spec S\ndefine upper := 3;\ntype Coord = Int(0..upper);\ntype Flag = boolean;\n\
+         env Coord x;\nenv Flag f;\nsys Coord y;\npredicate near(Coord c): c = upper;\n\
+         gar alw next(y) = x;\ngar alwEv near(y) | f;\n",
+        "machine S { const upper = 3; env { x: 0..=upper, f: bool } sys { y: 0..=upper }\n\
+         guarantee { always next(y) == x; infinitely_often y == upper | f; } }",
+    );
+}
+
+/// `PREV(e)` with `next` inside reads `e` one step back, where `next(x)` is `x` now: false at
+/// step 0, then "x grew by one" for `PREV(next(x) - x = 1)`.
+#[test]
+fn prev_of_an_expression_with_next() {
+    same(
+        "spec S\nenv Int(0..3) x;\nsys boolean up;\ngar alw up <-> PREV(next(x) - x = 1);\n",
+        "machine S { env { x: 0..=3 } sys { up: bool } aux { started: bool = false, px: 0..=3 }\n\
+         guarantee { always next(started); always next(px) == x;\n\
+         always up <-> started & x - px == 1; } }",
+    );
+    // The system must raise `up` infinitely often: it can only when the environment keeps
+    // counting up.
+    let base = "spec S\nenv Int(0..3) x;\nsys boolean up;\ngar alw up <-> PREV(next(x) - x = 1);\ngar alwEv up;\n";
+    assert!(!verdict(&spectra(base)));
+    assert!(verdict(&spectra(&format!(
+        "{base}asm alwEv next(x) = x + 1;\n"
+    ))));
+}
+
+/// Values of one enum compare in declaration order (`RED < GREEN < BLUE`).
+#[test]
+fn enum_values_are_ordered() {
+    let base =
+        "spec S\ntype Color = {RED, GREEN, BLUE};\nsys Color a;\nsys Color b;\ngar alw a < b;\n";
+    assert!(verdict(&spectra(&format!("{base}gar alwEv a = GREEN;\n"))));
+    assert!(!verdict(&spectra(&format!("{base}gar alwEv b = RED;\n"))));
+    assert!(!verdict(&spectra(&format!("{base}gar alwEv a = BLUE;\n"))));
+}
