@@ -525,44 +525,71 @@ impl P {
         let sp = at.join(self.prev());
         let e = |k: ExprKind| Expr::new(k, sp);
         let int = |v: i64| e(ExprKind::Int(v));
-        let arg = |name: &str, v: Expr| (Ident::new(name, sp), v);
-        // The rules are the library's `uas::counter`: one instance, labelled by the counter.
-        let mode = |m: &str| {
-            int(["keep", "modulo", "false"]
-                .iter()
-                .position(|x| *x == m)
-                .unwrap_or(2) as i64)
+        let c = || e(ExprKind::Path(vec![Ident::new(n.name.clone(), sp)]));
+        let next_c = || e(ExprKind::Call(Ident::new("next", sp), vec![c()]));
+        let eq = |a: Expr, b: Expr| e(ExprKind::Binary(BinOp::Eq, Box::new(a), Box::new(b)));
+        let and = |a: Expr, b: Expr| e(ExprKind::Binary(BinOp::And, Box::new(a), Box::new(b)));
+        let or = |a: Expr, b: Expr| e(ExprKind::Binary(BinOp::Or, Box::new(a), Box::new(b)));
+        let implies =
+            |a: Expr, b: Expr| e(ExprKind::Binary(BinOp::Implies, Box::new(a), Box::new(b)));
+        let not = |a: Expr| e(ExprKind::Unary(UnOp::Not, Box::new(a)));
+        let step = |op: BinOp| e(ExprKind::Binary(op, Box::new(c()), Box::new(int(1))));
+        // Spectra's own translation (its `CounterTranslator`): each predicate is read on the
+        // transition (it may use `next`) and constrains the counter's next value.
+        //   inc -> next(c) = c + 1 | overflow     (keep: c = hi & next(c) = hi;
+        //                                          modulo: c = hi & next(c) = lo; false)
+        //   dec -> next(c) = c - 1 | underflow    (keep: c = lo & next(c) = lo;
+        //                                          modulo: c = lo & next(c) = hi; false)
+        //   reset -> next(c) = lo
+        //   !inc & !dec & !reset -> next(c) = c
+        let edge = |mode: &str, at: i64, to: i64| match mode {
+            "keep" => Some(and(eq(c(), int(at)), eq(next_c(), int(at)))),
+            "modulo" => Some(and(eq(c(), int(at)), eq(next_c(), int(to)))),
+            _ => None,
         };
-        let mut args = vec![
-            arg(
-                "value",
-                e(ExprKind::Path(vec![Ident::new(n.name.clone(), sp)])),
-            ),
-            arg("lo", int(lo)),
-            arg("hi", int(hi)),
-            arg("overflow", mode(&over)),
-            arg("underflow", mode(&under)),
-        ];
-        for (name, r) in ["inc", "dec", "reset"].iter().zip(rule) {
-            if let Some(x) = r {
-                args.push(arg(name, x));
-            }
-        }
+        let label = |part: &str| Some(Ident::new(format!("{}.{part}", n.name), sp));
         let mut out: Vec<Clause> = init
             .into_iter()
             .enumerate()
             .map(|(k, x)| Clause {
-                label: Some(Ident::new(format!("{}.ini{}", n.name, k + 1), sp)),
+                label: label(&format!("ini{}", k + 1)),
                 body: ClauseBody::Init(x),
                 span: sp,
             })
             .collect();
+        let [inc, dec, reset] = rule;
+        let mut unchanged: Option<Expr> = None;
+        for (part, pred) in [("inc", &inc), ("dec", &dec), ("reset", &reset)] {
+            let Some(p) = pred else { continue };
+            let then = match part {
+                "inc" => {
+                    let v = eq(next_c(), step(BinOp::Add));
+                    edge(&over, hi, lo).map_or(v.clone(), |o| or(v, o))
+                }
+                "dec" => {
+                    let v = eq(next_c(), step(BinOp::Sub));
+                    edge(&under, lo, hi).map_or(v.clone(), |u| or(v, u))
+                }
+                _ => eq(next_c(), int(lo)),
+            };
+            out.push(Clause {
+                label: label(part),
+                body: ClauseBody::Always(implies(p.clone(), then)),
+                span: sp,
+            });
+            let np = not(p.clone());
+            unchanged = Some(match unchanged {
+                Some(u) => and(u, np),
+                None => np,
+            });
+        }
+        let keep = eq(next_c(), c());
         out.push(Clause {
-            label: Some(Ident::new(n.name.clone(), sp)),
-            body: ClauseBody::Use {
-                path: vec![Ident::new("uas", sp), Ident::new("counter", sp)],
-                args,
-            },
+            label: label("noChange"),
+            body: ClauseBody::Always(match unchanged {
+                Some(u) => implies(u, keep),
+                None => keep,
+            }),
             span: sp,
         });
         let ty = TypeExpr::Range(Box::new(int(lo)), Box::new(int(hi)), sp);
@@ -1097,6 +1124,9 @@ fn module(
                         loop {
                             let hint = p.name_hint();
                             let t = p.ty(&hint, &mut enums)?;
+                            if p.is_op("[") {
+                                return Err(p.unsupported(p.here(), "array-typed predicate parameters are"));
+                            }
                             let pn = p.ident("a parameter name")?;
                             params.push((pn, t));
                             if p.eat_op(")") {
@@ -1135,6 +1165,9 @@ fn module(
                         }
                         _ => None,
                     };
+                    if p.is_kw("trig") {
+                        return Err(p.unsupported(p.here(), "triggers (`trig [..] |=> [..]`) are"));
+                    }
                     let body = if p.eat_kw("ini") {
                         ClauseBody::Init(p.expr()?)
                     } else if p.eat_kw("GF") || p.eat_kw("alwEv") {
@@ -1320,8 +1353,15 @@ fn finish(mut m: Module, lib: Library) -> Result<File, Diagnostics> {
         });
         let mut kept = Vec::new();
         for c in clauses {
+            // A pattern instance is a whole constraint; Spectra's grammar also lets `G` stand
+            // before it (`asm G (pRespondsToS(a, b));`), which adds nothing to a pattern that
+            // constrains every step already, so that reads as the instance too.
             let call = match &c.body {
                 ClauseBody::Init(Expr {
+                    kind: ExprKind::Call(f, args),
+                    ..
+                })
+                | ClauseBody::Always(Expr {
                     kind: ExprKind::Call(f, args),
                     ..
                 }) => lib

@@ -223,6 +223,8 @@ fn unsupported_constructs_are_spanned_errors_all_at_once() {
         "7:9: Spectra integer division is recognized but not supported yet",
         "8:19: Spectra quantifiers over anything but `Int(a..b)` are recognized but not supported yet",
         "9:1: Spectra `weight` is recognized but not supported yet",
+        "10:5: Spectra triggers (`trig [..] |=> [..]`) are recognized but not supported yet",
+        "11:20: Spectra array-typed predicate parameters are recognized but not supported yet",
     ];
     // The lexer stops at the first bad character (`$`), so that one comes alone.
     assert_eq!(
@@ -238,7 +240,9 @@ sys Int(0..3) n;
 predicate p(boolean a): a.first;
 gar G n / 2 = 2 | a[2][1];
 gar G forall x in n. true;
-weight 3 n = 1;",
+weight 3 n = 1;
+gar trig [true]* [n = 1] |=> [n = 2];
+predicate q(boolean[2] b): b[0];",
     );
     for w in want {
         assert!(es.iter().any(|e| e == w), "missing {w:?} in {es:#?}");
@@ -386,29 +390,30 @@ fn long_chains_stay_shallow() {
 
 #[test]
 fn counters_and_monitors_mean_their_documented_rules() {
-    // A counter of requests, reset by a grant, kept at its top; the system must grant before
-    // three requests pile up. Equivalent to the hand-written rules of docs/spectra.md.
+    // A counter of requests, reset by a grant, kept at its top. Equivalent to the rules of
+    // Spectra's own translation (docs/spectra.md): each predicate is read on the transition
+    // and fixes the counter's next value.
     same(
         "spec K
          env boolean req; sys boolean grant;
          counter pending(0..3) { pending = 0; inc: req; reset: grant; overflow: keep; }
          gar G pending < 3;
-         gar G next(grant) -> next(req);",
+         gar G grant -> !req;",
         "machine K {
             env { req: bool } sys { grant: bool }
             aux { pending: 0..=3 }
             guarantee {
                 init pending == 0;
-                always next(grant) -> next(pending) == 0;
-                always !next(grant) & !next(req) -> next(pending) == pending;
-                always next(req) & !next(grant) & pending != 3 -> next(pending) == pending + 1;
-                always next(req) & !next(grant) & pending == 3 -> next(pending) == 3;
+                always req -> next(pending) == pending + 1 | (pending == 3 & next(pending) == 3);
+                always grant -> next(pending) == 0;
+                always !req & !grant -> next(pending) == pending;
                 always pending < 3;
-                always next(grant) -> next(req);
+                always grant -> !req;
             }
         }",
     );
-    // `overflow: false` forbids counting past the top; `modulo` wraps; `dec` and `underflow`.
+    // `modulo` wraps, `dec` without an underflow rule forbids going below the bottom, and
+    // `inc` with `dec` at once contradict (as in Spectra).
     same(
         "spec W
          env boolean up; env boolean down; sys boolean x;
@@ -419,11 +424,9 @@ fn counters_and_monitors_mean_their_documented_rules() {
             aux { c: 0..=2 }
             guarantee {
                 init c == 1;
-                always next(up) <-> next(down) -> next(c) == c;
-                always next(up) & !next(down) & c != 2 -> next(c) == c + 1;
-                always next(up) & !next(down) & c == 2 -> next(c) == 0;
-                always next(down) & !next(up) & c != 0 -> next(c) == c - 1;
-                always !(next(down) & !next(up) & c == 0);
+                always up -> next(c) == c + 1 | (c == 2 & next(c) == 0);
+                always down -> next(c) == c - 1;
+                always !up & !down -> next(c) == c;
                 always next(x) <-> next(c) == 0;
             }
         }",
@@ -543,6 +546,17 @@ asm pRespondsToS(g1, !r1);
     assert!(names.contains(&"never".to_string()), "{names:?}");
     assert!(names.iter().any(|n| n.starts_with("resp2.")), "{names:?}");
     assert!(!names.iter().any(|n| n.starts_with("resp1.")), "{names:?}");
+
+    // `G` before an instance (Spectra's grammar allows it) is the instance itself.
+    let with_g = arbiter
+        .replace("gar resp1: pRespondsToS(r1, g1);", "gar resp1: G (pRespondsToS(r1, g1));")
+        .replace("asm pRespondsToS(g1, !r1);", "asm G pRespondsToS(g1, !r1);");
+    std::fs::write(d.join("with_g.spectra"), with_g).unwrap();
+    let g = load(&d, "with_g.spectra").unwrap();
+    let og = oracle::solve(&g).unwrap();
+    assert!(og.realizable);
+    assert_eq!(og.winning, oa.winning);
+    assert_eq!(g.clauses.len(), a.clauses.len());
 }
 
 #[test]
@@ -680,7 +694,9 @@ fn the_gr1_export_keeps_arrays_quantifiers_counters_and_past_operators() {
         "infinitely_often all(req) -> grant[2];",
         "always grid[0][1] -> prev(tick) | once(grant[0]);",
         "always all(grid[1]) -> busy + sum(lvl) < 7 & (since(tick, grid[1][0]) | fair(anyreq));",
-        "c: uas::counter(value = c, lo = 0, hi = 3, overflow = 0, underflow = 2, inc = tick, reset = !tick);",
+        "c.inc: always tick -> next(c) == c + 1 | c == 3 & next(c) == 3;",
+        "c.reset: always !tick -> next(c) == 0;",
+        "c.noChange: always !tick & !!tick -> next(c) == c;",
         "aux {\n        c: 0..=3,\n        m: bool,\n    }",
         "c.ini1: init c == 0;",
         "m.1: init !m;",
@@ -750,72 +766,33 @@ fn multiplication_and_mod() {
     );
 }
 
+/// Spectra's counters read their predicates on the transition: a step where `inc` holds
+/// sets the next value, and a predicate may use `next` (the user guide's `Blink5`).
 #[test]
-fn the_library_counter_says_what_spectra_counters_say() {
-    // Spectra's counter and `uas::counter` in our own language: the same game.
-    for (modes, ours) in [
-        (
-            "overflow: keep; underflow: false;",
-            "overflow = 0, underflow = 2",
-        ),
-        (
-            "overflow: modulo; underflow: keep;",
-            "overflow = 1, underflow = 0",
-        ),
-        (
-            "overflow: false; underflow: modulo;",
-            "overflow = 2, underflow = 1",
-        ),
-    ] {
-        let a = spectra(&format!(
-            "spec K
-             env boolean up; env boolean down; env boolean rst; sys boolean x;
-             counter c(0..2) {{ c = 1; inc: up; dec: down; reset: rst; {modes} }}
-             gar ini !x;
-             gar G next(x) <-> next(c) = 2;"
-        ));
-        let b = gr1(&format!(
-                "machine K {{
-                    env {{ up: bool, down: bool, rst: bool }} sys {{ x: bool }} aux {{ c: 0..=2 }}
-                    guarantee {{
-                        init c == 1 & !x;
-                        uas::counter(value = c, lo = 0, hi = 2, inc = up, dec = down, reset = rst, {ours});
-                        always next(x) <-> next(c) == 2;
-                    }}
-                }}"
-        ));
-        // Both are deterministic: the same inputs give the same counter, step by step, and
-        // a forbidden step is forbidden in both.
-        let idx = |s: &Spec, n: &str| s.vars.iter().position(|v| v.name == n).unwrap();
-        let mut seed = 11u64;
-        let mut compared = 0;
-        for _ in 0..200 {
-            let (mut pa, mut pb): (Option<Vec<i64>>, Option<Vec<i64>>) = (None, None);
-            for _ in 0..8 {
-                let r = oracle::gen::splitmix(&mut seed);
-                let mut ea = vec![0; a.vars.len()];
-                let mut eb = vec![0; b.vars.len()];
-                for (k, n) in ["up", "down", "rst"].iter().enumerate() {
-                    let v = (r >> k & 1) as i64 * ((r >> 8) % 4 != 0 || k != 2) as i64;
-                    ea[idx(&a, n)] = v;
-                    eb[idx(&b, n)] = v;
-                }
-                let sa = oracle::sim::step(&a, pa.as_deref(), &ea);
-                let sb = oracle::sim::step(&b, pb.as_deref(), &eb);
-                match (sa, sb) {
-                    (Ok(x), Ok(y)) => {
-                        assert_eq!(x[idx(&a, "c")], y[idx(&b, "c")], "{modes}");
-                        compared += 1;
-                        pa = Some(x);
-                        pb = Some(y);
-                    }
-                    (Err(_), Err(_)) => break,
-                    (x, y) => panic!("{modes}: one side is stuck: {x:?} vs {y:?}"),
-                }
-            }
-        }
-        assert!(compared > 500, "{modes}: only {compared} steps compared");
-    }
+fn counters_count_on_the_transition_as_in_spectra() {
+    // `a` now makes `next(c)` one: the system can promise it (realizable in Spectra; a
+    // counter one step late could not).
+    let once = "spec C\nenv boolean a;\nsys boolean b;\n\
+                counter c(0..1) { c = 0; inc: a; overflow: keep; }\ngar alw a -> next(c) = 1;\n";
+    assert!(verdict(&spectra(once)));
+    assert!(!verdict(&spectra(&once.replace("next(c) = 1", "c = 1"))));
+    // Blinks counted with `next` in the predicate: the light must toggle forever, which a
+    // counter that may not overflow forbids after two blinks; `modulo` allows it.
+    let blink = |mode: &str| {
+        format!(
+            "spec B\nsys boolean light;\ndefine blink := next(light) != light;\n\
+             counter blinks(0..2) {{ blinks = 0; inc: blink; overflow: {mode}; }}\n\
+             gar alwEv light;\ngar alwEv !light;\n"
+        )
+    };
+    assert!(!verdict(&spectra(&blink("false"))));
+    assert!(verdict(&spectra(&blink("modulo"))));
+    // `reset` and `inc` together contradict (below the top): the environment wins by
+    // raising both.
+    let both = "spec R\nenv boolean i;\nenv boolean r;\nsys boolean x;\n\
+                counter c(0..3) { c = 0; inc: i; reset: r; overflow: keep; }\ngar alw x;\n";
+    assert!(!verdict(&spectra(both)));
+    assert!(verdict(&spectra(&format!("{both}asm alw !(i & r);\n"))));
 }
 
 #[test]
