@@ -82,7 +82,12 @@ TUTORIAL_EXPECTED = {
     "L1_firstSpec/TrafficL1.spectra": "realizable",
     "L1_firstSpec_solution/GridL1.spectra": "realizable",
     "L1_firstSpec_solution/TrafficL1.spectra": "realizable",
-    "L2_defsArrays/GridL2.spectra": "unrealizable",
+    # Realizable, not as first worked out: at step 0 the system may choose `moveRob=UP` at
+    # `rob[1]=0`; the assumption then asks for `rob[1] = -1`, so the environment has no legal
+    # move and loses. `G` constraints over the current state are transition constraints,
+    # checked after the environment's move (Spectra's BDDGenerator: SAFETY -> conjunctTrans),
+    # so `rob[1]=0 implies moveRob!=UP` does not bind at step 0.
+    "L2_defsArrays/GridL2.spectra": "realizable",
     "L2_defsArrays_solution/GridL2.spectra": "realizable",
     "L2_defsArrays_solution/TrafficL2.spectra": "unrealizable",
     "L3_patterns/GridL3.spectra": "realizable",

@@ -416,11 +416,15 @@ struct Binding {
     expr: Expr,
     ty: Ty,
     span: Span,
+    /// For an array parameter, the array its argument is (`expr` is unused then).
+    arr: Option<arrays::Arr>,
 }
 
 struct Define<'a> {
     ast: &'a ast::Define,
     params: Vec<(String, Ty)>,
+    /// Each parameter's array dimensions, outermost first (empty: a single value).
+    param_dims: Vec<Vec<usize>>,
 }
 
 /// What a clause being checked may refer to.
@@ -785,6 +789,7 @@ fn check_machine(
             continue;
         }
         let mut params = Vec::new();
+        let mut param_dims = Vec::new();
         let mut ok = true;
         let mut seen = HashSet::new();
         for (p, t) in &d.params {
@@ -795,16 +800,29 @@ fn check_machine(
                 ));
                 ok = false;
             }
-            match ck.resolve_type(t) {
-                Some(Domain::Bool) => params.push((p.name.clone(), Ty::Bool)),
-                Some(Domain::Int { .. }) => params.push((p.name.clone(), Ty::Int)),
-                Some(Domain::Enum(e)) => params.push((p.name.clone(), Ty::Enum(e))),
+            // An array parameter (`a: [bool; 2]`) takes an array argument.
+            let resolved = if matches!(t, TypeExpr::Array(..)) {
+                ck.resolve_var_type(t)
+            } else {
+                ck.resolve_type(t).map(|d| (d, Vec::new()))
+            };
+            match resolved {
+                Some((domain, dims)) => {
+                    params.push((p.name.clone(), ty_of_domain(&domain)));
+                    param_dims.push(dims);
+                }
                 None => ok = false,
             }
         }
         if ok {
-            ck.defines
-                .insert(d.name.name.clone(), Define { ast: d, params });
+            ck.defines.insert(
+                d.name.name.clone(),
+                Define {
+                    ast: d,
+                    params,
+                    param_dims,
+                },
+            );
         }
     }
 
@@ -857,18 +875,22 @@ fn check_machine(
     unused.sort_by_key(|d| (d.span.line, d.span.col));
     for d in unused {
         let params = ck.defines[&d.name.name].params.clone();
+        let dims = ck.defines[&d.name.name].param_dims.clone();
         let mut scope: Scope = HashMap::new();
-        for (p, t) in params {
+        for ((p, t), dims) in params.into_iter().zip(dims) {
             let expr = match t {
                 Ty::Bool => Expr::Bool(false),
                 _ => Expr::Int(0),
             };
+            let arr =
+                (!dims.is_empty()).then(|| arrays::Arr::placeholder(dims, t, &expr, &p, d.span));
             scope.insert(
                 p,
                 Binding {
                     expr,
                     ty: t,
                     span: d.span,
+                    arr,
                 },
             );
         }
@@ -1008,7 +1030,7 @@ impl<'a> Checker<'a> {
             TypeExpr::Array(_, _, span) => {
                 self.err(
                     *span,
-                    "an array type is only allowed for a variable (`x: [T; N]`)",
+                    "an array type is only allowed for a variable or a define parameter (`x: [T; N]`)",
                 );
                 None
             }
@@ -1169,6 +1191,7 @@ impl<'a> Checker<'a> {
                                 expr: e,
                                 ty: t,
                                 span,
+                                arr: None,
                             },
                         );
                         let suf = format!("{suffix}[{text}]");
@@ -1676,6 +1699,17 @@ impl<'a> Checker<'a> {
             return None;
         }
         let id = &p[0];
+        if let Some(Binding { arr: Some(a), .. }) = scope.get(&id.name) {
+            let n = a.len();
+            self.err(
+                span,
+                format!(
+                    "`{}` is an array of {n} elements, not a single value: index it (`{}[i]`) or aggregate it (`all`, `any`, `count`, `sum`, `min`, `max`)",
+                    id.name, id.name
+                ),
+            );
+            return None;
+        }
         if let Some(b) = scope.get(&id.name) {
             // The argument's tree is copied here: count it against the limits.
             let room = MAX_EXPANSION_DEPTH.saturating_sub(self.depth);
@@ -1934,9 +1968,9 @@ impl<'a> Checker<'a> {
             );
             return None;
         }
-        let (d, params) = {
+        let (d, params, dims) = {
             let d = &self.defines[&id.name];
-            (d.ast, d.params.clone())
+            (d.ast, d.params.clone(), d.param_dims.clone())
         };
         if !called && d.has_parens {
             let msg = if params.is_empty() {
@@ -1964,7 +1998,11 @@ impl<'a> Checker<'a> {
         }
         let mut inner: Scope = HashMap::new();
         let mut ok = true;
-        for ((pname, pty), a) in params.iter().zip(args) {
+        for (((pname, pty), a), dims) in params.iter().zip(args).zip(&dims) {
+            if !dims.is_empty() {
+                ok &= self.bind_array_param(id, pname, *pty, dims, a, scope, &mut inner);
+                continue;
+            }
             // Arguments are stored as written (their current-step value); a body under
             // `next` shifts each use of the parameter (`Checker::path`).
             match self.expr(a, false, scope) {
@@ -1976,6 +2014,7 @@ impl<'a> Checker<'a> {
                             expr: x,
                             ty: t,
                             span,
+                            arr: None,
                         },
                     );
                 }

@@ -7,7 +7,7 @@
 //! item      := "type" IDENT "=" type ";"
 //!            | ("env" | "sys" | "aux") type ("[" INT "]")* IDENT ("=" expr)? ";"
 //!            | "define" (IDENT ":=" expr ";")+
-//!            | "predicate" IDENT "(" (type IDENT),* ")" (":" expr ";" | "{" expr ";"? "}")
+//!            | "predicate" IDENT "(" (type ("[" INT "]")* IDENT),* ")" (":" expr ";" | "{" expr ";"? "}")
 //!            | ("asm" | "assumption" | "gar" | "guarantee") (IDENT ":")? constraint
 //! type      := "boolean" | "Int" "(" INT ".." INT ")" | "{" IDENT ("," IDENT)* "}" | IDENT
 //! constraint:= ("ini")? expr ";" | ("G" | "alw" | "trans") expr ";" | ("GF" | "alwEv") expr ";"
@@ -1124,9 +1124,8 @@ fn module(
                         loop {
                             let hint = p.name_hint();
                             let t = p.ty(&hint, &mut enums)?;
-                            if p.is_op("[") {
-                                return Err(p.unsupported(p.here(), "array-typed predicate parameters are"));
-                            }
+                            // `Coord[2] a`: an array parameter.
+                            let t = p.array_dims(t)?;
                             let pn = p.ident("a parameter name")?;
                             params.push((pn, t));
                             if p.eat_op(")") {

@@ -315,7 +315,7 @@ fn check_errors_point_at_their_cause() {
         "machine M {
     env { #[sense(|t| t.armed)] s: [bool; 2] }
     sys { e: [bool; 0], big: [[bool; 100]; 100], y: bool, w: [bool; 5000] }
-    define f(v: [bool; 2]) = v[0];
+    define f(v: [bool; 2]) = v | y;
     define count = y;
     guarantee { always y; }
 }",
@@ -325,7 +325,7 @@ fn check_errors_point_at_their_cause() {
         "3:21: an array has at least one element; this length is 0",
         "3:30: an array has at most 4096 elements; this one has 100x100",
         "3:69: an array has at most 4096 elements; this length is 5000",
-        "4:17: an array type is only allowed for a variable (`x: [T; N]`)",
+        "4:30: `v` is an array of 2 elements, not a single value",
         "5:12: `count` is a built-in function and cannot be redefined",
     ] {
         has(&es, want);
@@ -812,4 +812,61 @@ fn deep_array_syntax_is_an_error_not_a_crash() {
         .unwrap()
         .join()
         .unwrap();
+}
+
+/// A define with array parameters means its body with the argument arrays in place: against
+/// the unrolled spec, with variables, rows, `next(x)`, array values and array defines as
+/// arguments, and with the define used under `next`.
+#[test]
+fn array_parameters_take_arrays() {
+    same(
+        "machine P {
+            env { a: [0..=2; 2], g: [[bool; 2]; 2] }
+            sys { b: [0..=2; 2], r: bool, u: bool }
+            define same(x: [0..=2; 2], y: [0..=2; 2]) = x == y;
+            define hi(x: [0..=2; 2]) = max(x) == 2 | x[0] + x[1] >= 3;
+            define row(x: [bool; 2]) = all(x) -> r;
+            define origin = [0, 0];
+            guarantee {
+                always same(next(b), a) | same(next(b), origin);
+                always !same(b, [2, 2]);
+                always u <-> hi(b);
+                always next(u) -> !next(hi(b)) | row(g[1]);
+                infinitely_often same(b, origin);
+            }
+        }",
+        "machine P {
+            env { a: [0..=2; 2], g: [[bool; 2]; 2] }
+            sys { b: [0..=2; 2], r: bool, u: bool }
+            guarantee {
+                always next(b[0]) == a[0] & next(b[1]) == a[1] | next(b[0]) == 0 & next(b[1]) == 0;
+                always !(b[0] == 2 & b[1] == 2);
+                always u <-> ite(b[0] >= b[1], b[0], b[1]) == 2 | b[0] + b[1] >= 3;
+                always next(u) -> !(ite(next(b[0]) >= next(b[1]), next(b[0]), next(b[1])) == 2
+                    | next(b[0]) + next(b[1]) >= 3) | (g[1][0] & g[1][1] -> r);
+                infinitely_often b[0] == 0 & b[1] == 0;
+            }
+        }",
+    );
+    let es = errors(
+        "machine E {
+            env { a: [bool; 2], c: [bool; 3], k: bool }
+            sys { y: bool }
+            define f(x: [bool; 2]) = x[0];
+            define g(x: [bool; 2]) = x | y;
+            guarantee { always f(k); always f(c); always y -> f(a) & g(a); }
+        }",
+    );
+    has(
+        &es,
+        "6:34: argument `x` of `f` must be an array [bool; 2], found a single value",
+    );
+    has(
+        &es,
+        "6:47: argument `x` of `f` must be [bool; 2], found [bool; 3]",
+    );
+    has(
+        &es,
+        "5:38: `x` is an array of 2 elements, not a single value",
+    );
 }

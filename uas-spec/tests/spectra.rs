@@ -224,7 +224,7 @@ fn unsupported_constructs_are_spanned_errors_all_at_once() {
         "8:19: Spectra quantifiers over anything but `Int(a..b)` are recognized but not supported yet",
         "9:1: Spectra `weight` is recognized but not supported yet",
         "10:5: Spectra triggers (`trig [..] |=> [..]`) are recognized but not supported yet",
-        "11:20: Spectra array-typed predicate parameters are recognized but not supported yet",
+        "11:19: Spectra array type aliases are recognized but not supported yet",
     ];
     // The lexer stops at the first bad character (`$`), so that one comes alone.
     assert_eq!(
@@ -242,7 +242,7 @@ gar G n / 2 = 2 | a[2][1];
 gar G forall x in n. true;
 weight 3 n = 1;
 gar trig [true]* [n = 1] |=> [n = 2];
-predicate q(boolean[2] b): b[0];",
+type A = Int(0..3)[2];",
     );
     for w in want {
         assert!(es.iter().any(|e| e == w), "missing {w:?} in {es:#?}");
@@ -549,7 +549,10 @@ asm pRespondsToS(g1, !r1);
 
     // `G` before an instance (Spectra's grammar allows it) is the instance itself.
     let with_g = arbiter
-        .replace("gar resp1: pRespondsToS(r1, g1);", "gar resp1: G (pRespondsToS(r1, g1));")
+        .replace(
+            "gar resp1: pRespondsToS(r1, g1);",
+            "gar resp1: G (pRespondsToS(r1, g1));",
+        )
         .replace("asm pRespondsToS(g1, !r1);", "asm G pRespondsToS(g1, !r1);");
     std::fs::write(d.join("with_g.spectra"), with_g).unwrap();
     let g = load(&d, "with_g.spectra").unwrap();
@@ -954,4 +957,19 @@ fn enum_values_are_ordered() {
     assert!(verdict(&spectra(&format!("{base}gar alwEv a = GREEN;\n"))));
     assert!(!verdict(&spectra(&format!("{base}gar alwEv b = RED;\n"))));
     assert!(!verdict(&spectra(&format!("{base}gar alwEv a = BLUE;\n"))));
+}
+
+/// Array-typed predicate parameters (the tutorial's `predicate same(Coord[2] a, Coord[2] b)`).
+#[test]
+fn array_predicate_parameters() {
+    same(
+        "spec S\ntype Coord = Int(0..2);\nenv Coord[2] rob;\nsys Coord[2] drone;\n\
+         predicate same(Coord[2] a, Coord[2] b): a[0] = b[0] & a[1] = b[1];\n\
+         predicate near(Coord[2] a): a.sum <= 1;\n\
+         gar alw !same(rob, drone);\ngar alwEv near(drone) | same(next(drone), rob);\n",
+        "machine S { env { rob: [0..=2; 2] } sys { drone: [0..=2; 2] }\n\
+         guarantee { always !(rob[0] == drone[0] & rob[1] == drone[1]);\n\
+         infinitely_often drone[0] + drone[1] <= 1\n\
+             | next(drone[0]) == rob[0] & next(drone[1]) == rob[1]; } }",
+    );
 }

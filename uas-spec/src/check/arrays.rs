@@ -46,7 +46,7 @@ pub(super) struct ArrayInfo {
 }
 
 /// An array value being checked: its shape, element type and elements.
-#[derive(Clone)]
+#[derive(Clone, Debug)]
 pub(super) struct Arr {
     dims: Vec<usize>,
     ty: Ty,
@@ -57,7 +57,7 @@ pub(super) struct Arr {
     span: Span,
 }
 
-#[derive(Clone)]
+#[derive(Clone, Debug)]
 pub(super) enum Src {
     /// Consecutive element variables from `first` (a whole array variable or one of its
     /// rows), now or at the next step.
@@ -67,8 +67,27 @@ pub(super) enum Src {
 }
 
 impl Arr {
-    fn len(&self) -> usize {
+    pub(super) fn len(&self) -> usize {
         self.dims.iter().product()
+    }
+
+    /// An array of `dims` whose elements are all `elem`: an unused define's array parameter,
+    /// checked with placeholder values.
+    pub(super) fn placeholder(
+        dims: Vec<usize>,
+        ty: Ty,
+        elem: &Expr,
+        name: &str,
+        span: Span,
+    ) -> Arr {
+        let n = dims.iter().product();
+        Arr {
+            dims,
+            ty,
+            src: Src::Exprs(vec![elem.clone(); n]),
+            name: name.to_string(),
+            span,
+        }
     }
 }
 
@@ -316,10 +335,20 @@ impl Checker<'_> {
     /// How many array dimensions `e` has (0: a single value), judged from its form: an
     /// array variable, a row of one, an array define, `next` of one, `[..]`.
     pub(super) fn array_rank(&self, e: &ast::Expr, scope: &Scope, depth: usize) -> usize {
-        self.rank_in(e, &|n| scope.contains_key(n), depth)
+        self.rank_in(
+            e,
+            &|n| {
+                scope
+                    .get(n)
+                    .map(|b| b.arr.as_ref().map_or(0, |a| a.dims.len()))
+            },
+            depth,
+        )
     }
 
-    fn rank_in(&self, e: &ast::Expr, shadowed: &dyn Fn(&str) -> bool, depth: usize) -> usize {
+    /// `local(name)`: the rank of a name bound in the scope (a parameter or loop value),
+    /// which hides any variable or define of that name.
+    fn rank_in(&self, e: &ast::Expr, local: &dyn Fn(&str) -> Option<usize>, depth: usize) -> usize {
         if depth > 64 {
             return 0;
         }
@@ -327,9 +356,12 @@ impl Checker<'_> {
             ExprKind::Array(items) => {
                 1 + items
                     .first()
-                    .map_or(0, |i| self.rank_in(i, shadowed, depth + 1))
+                    .map_or(0, |i| self.rank_in(i, local, depth + 1))
             }
-            ExprKind::Path(p) if p.len() == 1 && !shadowed(&p[0].name) => {
+            ExprKind::Path(p) if p.len() == 1 && local(&p[0].name).is_some() => {
+                local(&p[0].name).unwrap_or(0)
+            }
+            ExprKind::Path(p) if p.len() == 1 => {
                 let n = &p[0].name;
                 if let Some(a) = self.arrays.get(n) {
                     a.dims.len()
@@ -338,23 +370,28 @@ impl Checker<'_> {
                 } else {
                     match self.defines.get(n) {
                         Some(d) if d.params.is_empty() => {
-                            self.rank_in(&d.ast.body, &|_| false, depth + 1)
+                            self.rank_in(&d.ast.body, &|_| None, depth + 1)
                         }
                         _ => 0,
                     }
                 }
             }
             ExprKind::Call(f, args) if f.name == "next" && args.len() == 1 => {
-                self.rank_in(&args[0], shadowed, depth + 1)
+                self.rank_in(&args[0], local, depth + 1)
             }
             ExprKind::Call(f, _) => match self.defines.get(&f.name) {
                 Some(d) => {
-                    let params: Vec<&str> = d.params.iter().map(|(p, _)| p.as_str()).collect();
-                    self.rank_in(&d.ast.body, &|n| params.contains(&n), depth + 1)
+                    let local = |n: &str| {
+                        d.params
+                            .iter()
+                            .position(|(p, _)| p == n)
+                            .map(|i| d.param_dims[i].len())
+                    };
+                    self.rank_in(&d.ast.body, &local, depth + 1)
                 }
                 None => 0,
             },
-            ExprKind::Index(b, _) => self.rank_in(b, shadowed, depth + 1).saturating_sub(1),
+            ExprKind::Index(b, _) => self.rank_in(b, local, depth + 1).saturating_sub(1),
             _ => 0,
         }
     }
@@ -372,6 +409,34 @@ impl Checker<'_> {
 
     fn array_of_inner(&mut self, e: &ast::Expr, in_next: bool, scope: &Scope) -> Option<Arr> {
         match &e.kind {
+            ExprKind::Path(p)
+                if p.len() == 1
+                    && matches!(scope.get(&p[0].name), Some(Binding { arr: Some(_), .. })) =>
+            {
+                let Some(Binding { arr: Some(a), .. }) = scope.get(&p[0].name) else {
+                    return None;
+                };
+                let mut a = a.clone();
+                if in_next {
+                    // The argument was taken at the current step: one step later.
+                    a.src = match a.src {
+                        Src::Vars { next: true, .. } => {
+                            self.err(e.span, "`next` cannot be nested");
+                            return None;
+                        }
+                        Src::Vars { first, .. } => Src::Vars { first, next: true },
+                        Src::Exprs(xs) => {
+                            if xs.iter().any(|x| x.mentions_next()) {
+                                self.err(e.span, "`next` cannot be nested");
+                                return None;
+                            }
+                            Src::Exprs(xs.iter().map(|x| self.shift_next(x, e.span)).collect())
+                        }
+                    };
+                    a.name = format!("next({})", a.name);
+                }
+                Some(a)
+            }
             ExprKind::Path(p) if p.len() == 1 && !scope.contains_key(&p[0].name) => {
                 let n = &p[0].name;
                 if self.arrays.contains_key(n) {
@@ -815,6 +880,7 @@ impl Checker<'_> {
                         expr: Expr::Int(k),
                         ty: Ty::Int,
                         span: var.span,
+                        arr: None,
                     },
                 );
                 let (x, t) = self.expr(body, in_next, &inner)?;
@@ -929,6 +995,71 @@ impl Checker<'_> {
             .map(|(a, b)| self.equality(a, b, ty, eq))
             .collect();
         Some(junction(eq, parts))
+    }
+
+    /// Binds an array parameter `pname` (of element type `ty` and shape `dims`) of define
+    /// `id` to its argument `a`, which must be an array of that shape; reports and returns
+    /// false otherwise.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn bind_array_param(
+        &mut self,
+        id: &Ident,
+        pname: &str,
+        ty: Ty,
+        dims: &[usize],
+        a: &ast::Expr,
+        scope: &Scope,
+        inner: &mut Scope,
+    ) -> bool {
+        if self.array_rank(a, scope, 0) == 0 {
+            let want = self.array_type_name(ty, dims);
+            self.err(
+                a.span,
+                format!(
+                    "argument `{pname}` of `{}` must be an array {want}, found a single value",
+                    id.name
+                ),
+            );
+            return false;
+        }
+        let Some(arr) = self.array_of(a, false, scope) else {
+            return false;
+        };
+        if arr.dims != dims || arr.ty != ty {
+            let want = self.array_type_name(ty, dims);
+            let got = self.array_type_name(arr.ty, &arr.dims);
+            self.err(
+                a.span,
+                format!(
+                    "argument `{pname}` of `{}` must be {want}, found {got}",
+                    id.name
+                ),
+            );
+            return false;
+        }
+        inner.insert(
+            pname.to_string(),
+            Binding {
+                expr: Expr::Bool(false),
+                ty,
+                span: a.span,
+                arr: Some(arr),
+            },
+        );
+        true
+    }
+
+    /// `[bool; 2]`, `[[integer; 3]; 2]`, `[Light; 4]`: an array type for messages.
+    fn array_type_name(&self, ty: Ty, dims: &[usize]) -> String {
+        let mut t = match ty {
+            Ty::Bool => "bool".to_string(),
+            Ty::Int => "integer".to_string(),
+            Ty::Enum(e) => self.enums[e].name.clone(),
+        };
+        for d in dims.iter().rev() {
+            t = format!("[{t}; {d}]");
+        }
+        t
     }
 
     /// An array define used as an array.
