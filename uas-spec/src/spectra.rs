@@ -5,8 +5,10 @@
 //! ```text
 //! file      := ("spec" | "module") IDENT ";"? item*
 //! item      := "type" IDENT "=" type ";"
-//!            | ("env" | "sys" | "aux") type ("[" INT "]")* IDENT ("=" expr)? ";"
-//!            | "define" (IDENT ":=" expr ";")+
+//!            | ("env" | "sys" | "aux") type ("[" size "]")* IDENT ("=" expr)? ";"
+//!            | "define" (IDENT ("[" size "]")* ":=" (expr | array) ";")+
+//! array     := "{" (expr | array) ("," (expr | array))* "}"   -- an array define's body
+//! size      := INT | IDENT                                   -- an integer define
 //!            | "predicate" IDENT "(" (type ("[" INT "]")* IDENT),* ")" (":" expr ";" | "{" expr ";"? "}")
 //!            | ("asm" | "assumption" | "gar" | "guarantee") (IDENT ":")? constraint
 //! type      := "boolean" | "Int" "(" INT ".." INT ")" | "{" IDENT ("," IDENT)* "}" | IDENT
@@ -378,28 +380,70 @@ impl P {
     /// `[n]`, `[n][m]`, .. after a variable's type: `ty` as an array of those dimensions
     /// (outermost first), or `ty` itself.
     fn array_dims(&mut self, ty: TypeExpr) -> PResult<TypeExpr> {
-        let mut dims = Vec::new();
-        while self.eat_op("[") {
-            let (n, sp) = self.int()?;
-            self.expect_op("]")?;
-            if !(1..=4096).contains(&n) {
-                return Err(Diagnostic::error(sp, "an array has 1 to 4096 elements"));
-            }
-            if dims.len() >= 16 {
-                return Err(Diagnostic::error(sp, "an array has at most 16 dimensions"));
-            }
-            dims.push((n, sp));
-        }
+        let dims = self.sizes()?;
         let mut ty = ty;
-        for (n, sp) in dims.into_iter().rev() {
-            let span = ty.span().join(sp);
-            ty = TypeExpr::Array(
-                Box::new(ty),
-                Box::new(Expr::new(ExprKind::Int(n), sp)),
-                span,
-            );
+        for n in dims.into_iter().rev() {
+            let span = ty.span().join(n.span);
+            ty = TypeExpr::Array(Box::new(ty), Box::new(n), span);
         }
         Ok(ty)
+    }
+
+    /// `[n]`, `[n][m]`, ..: array sizes, each an integer or the name of an integer define
+    /// (Spectra's `SizeDefineDecl`), outermost first; none if no `[` follows.
+    fn sizes(&mut self) -> PResult<Vec<Expr>> {
+        let mut dims = Vec::new();
+        while self.eat_op("[") {
+            let n = self.bound()?;
+            self.expect_op("]")?;
+            if let ExprKind::Int(v) = n.kind {
+                if !(1..=4096).contains(&v) {
+                    return Err(Diagnostic::error(n.span, "an array has 1 to 4096 elements"));
+                }
+            }
+            if dims.len() >= 16 {
+                return Err(Diagnostic::error(n.span, "an array has at most 16 dimensions"));
+            }
+            dims.push(n);
+        }
+        Ok(dims)
+    }
+
+    /// `{a, b, ..}` or `{{..}, {..}}`: the body of an array define, as an array value; its
+    /// shape must be `dims` where those are integers.
+    fn define_array(&mut self, dims: &[Expr]) -> PResult<Expr> {
+        self.nested(|p| {
+            let at = p.here();
+            p.expect_op("{")?;
+            let mut items = Vec::new();
+            loop {
+                let item = if dims.len() > 1 {
+                    p.define_array(&dims[1..])?
+                } else if p.is_op("{") {
+                    return Err(Diagnostic::error(
+                        p.here(),
+                        "this array define has fewer dimensions than its elements",
+                    ));
+                } else {
+                    p.expr()?
+                };
+                items.push(item);
+                if p.eat_op("}") {
+                    break;
+                }
+                p.expect_op(",")?;
+            }
+            let span = at.join(p.prev());
+            if let Some(ExprKind::Int(n)) = dims.first().map(|d| &d.kind) {
+                if items.len() as i64 != *n {
+                    return Err(Diagnostic::error(
+                        span,
+                        format!("this row has {} elements, the define's size says {n}", items.len()),
+                    ));
+                }
+            }
+            Ok(Expr::new(ExprKind::Array(items), span))
+        })
     }
 
     fn variants(&mut self) -> PResult<Vec<Ident>> {
@@ -1095,11 +1139,15 @@ fn module(
                     // One or more `name := expr;`.
                     loop {
                         let n = p.ident("a define's name")?;
-                        if p.is_op("[") {
-                            return Err(p.unsupported(p.here(), "array defines are"));
-                        }
+                        // `define d[3] := {a, b, c};`, `define g[2][2] := {{..}, {..}};`:
+                        // an array define, whose body is our array value.
+                        let dims = p.sizes()?;
                         p.expect_op(":=")?;
-                        let body = p.expr()?;
+                        let body = if dims.is_empty() {
+                            p.expr()?
+                        } else {
+                            p.define_array(&dims)?
+                        };
                         p.expect_op(";")?;
                         let span = n.span.join(body.span);
                         defines.push(Define {
@@ -1109,7 +1157,7 @@ fn module(
                             body,
                             span,
                         });
-                        let next_is_define = matches!((p.peek(), p.peek_at(1)), (Some(T::Ident(_)), Some(T::Op(":="))));
+                        let next_is_define = matches!((p.peek(), p.peek_at(1)), (Some(T::Ident(_)), Some(T::Op(":=" | "["))));
                         if !next_is_define {
                             break;
                         }

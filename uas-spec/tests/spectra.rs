@@ -218,7 +218,7 @@ fn errors(text: &str) -> Vec<String> {
 fn unsupported_constructs_are_spanned_errors_all_at_once() {
     let want = [
         "2:8: `import` needs the importing file's directory; read the spec from a file",
-        "3:9: Spectra array defines are recognized but not supported yet",
+        "3:16: expected `{`, found `true`",
         "6:27: Spectra `.first` is recognized but not supported yet",
         "7:9: Spectra integer division is recognized but not supported yet",
         "8:19: Spectra quantifiers over anything but `Int(a..b)` are recognized but not supported yet",
@@ -971,5 +971,32 @@ fn array_predicate_parameters() {
          guarantee { always !(rob[0] == drone[0] & rob[1] == drone[1]);\n\
          infinitely_often drone[0] + drone[1] <= 1\n\
              | next(drone[0]) == rob[0] & next(drone[1]) == rob[1]; } }",
+    );
+}
+
+/// Array defines (`define d[3] := {a, b, c};`, also of two dimensions and with sizes given
+/// by integer defines) are our array defines; the shape is checked against the sizes.
+#[test]
+fn array_defines() {
+    same(
+        "spec AD\ndefine n := 3;\nenv boolean[n] req;\nsys boolean[n] grant;\n\
+         define pairs[n] := {req[0] & grant[0], req[1] & grant[1], req[2] & grant[2]};\n\
+         define grid[2][2] := {{true, req[0]}, {req[1], false}};\n\
+         gar alw pairs.any -> grid[0][1] | grid[1][0] | req[2];\n\
+         gar alwEv pairs[2] | !req[2];\n",
+        "machine AD { const n = 3; env { req: [bool; n] } sys { grant: [bool; n] }\n\
+         guarantee { always req[0] & grant[0] | req[1] & grant[1] | req[2] & grant[2]\n\
+             -> req[0] | req[1] | req[2];\n\
+         infinitely_often req[2] & grant[2] | !req[2]; } }",
+    );
+    let e = errors("spec E\nenv boolean a;\ndefine d[3] := {a, a};\ndefine g[2] := {{a}, {a}};\n");
+    assert!(
+        e.iter().any(|m| m == "3:16: this row has 2 elements, the define's size says 3"),
+        "{e:?}"
+    );
+    let e = errors("spec E\nenv boolean a;\ndefine g[2] := {{a}, {a}};\n");
+    assert!(
+        e.iter().any(|m| m == "3:17: this array define has fewer dimensions than its elements"),
+        "{e:?}"
     );
 }
