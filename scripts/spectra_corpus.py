@@ -29,6 +29,8 @@ Options:
                      originals are not touched. Use it to see what imports once those two
                      bugs are fixed; report it separately from the plain run.
     --only SUBSTR    only files whose path contains SUBSTR
+    --roundtrip      also export each imported spec (`uas-spec export FILE --to gr1`), check
+                     the exported `.gr1` text, and report whether its verdict is the same
 
 The expected verdicts:
     * SpectraSynthesizer/spectra-specs: a folder or file name containing `unrealizable`
@@ -82,12 +84,12 @@ TUTORIAL_EXPECTED = {
     "L1_firstSpec/TrafficL1.spectra": "realizable",
     "L1_firstSpec_solution/GridL1.spectra": "realizable",
     "L1_firstSpec_solution/TrafficL1.spectra": "realizable",
-    # Realizable, not as first worked out: at step 0 the system may choose `moveRob=UP` at
-    # `rob[1]=0`; the assumption then asks for `rob[1] = -1`, so the environment has no legal
-    # move and loses. `G` constraints over the current state are transition constraints,
-    # checked after the environment's move (Spectra's BDDGenerator: SAFETY -> conjunctTrans),
-    # so `rob[1]=0 implies moveRob!=UP` does not bind at step 0.
-    "L2_defsArrays/GridL2.spectra": "realizable",
+    # Unrealizable: the environment can move `rob` off the grid at once. The system cannot
+    # block it by choosing `moveRob=UP` at `rob[1]=0` (which would leave the environment no
+    # legal move), because `gar alw (.. rob[1]=0 implies moveRob!=UP ..)` is a state invariant
+    # that Spectra also imposes initially (its StateInvTranslator); with `G` instead of `alw`
+    # the spec would be realizable.
+    "L2_defsArrays/GridL2.spectra": "unrealizable",
     "L2_defsArrays_solution/GridL2.spectra": "realizable",
     "L2_defsArrays_solution/TrafficL2.spectra": "unrealizable",
     "L3_patterns/GridL3.spectra": "realizable",
@@ -307,6 +309,7 @@ def main():
     ap.add_argument("--only", default="")
     ap.add_argument("--json", dest="json_out")
     ap.add_argument("--markdown")
+    ap.add_argument("--roundtrip", action="store_true")
     a = ap.parse_args()
 
     binary = os.path.abspath(a.binary)
@@ -337,6 +340,8 @@ def main():
         r["expected"], r["expected_from"] = exp, src
         if r["status"] in ("realizable", "unrealizable"):
             r["agree"] = None if exp is None else (exp == r["status"])
+            if a.roundtrip:
+                r["roundtrip"] = roundtrip(binary, path, a.timeout, r["status"])
             if a.core and r["status"] == "unrealizable" and no_core:
                 c = run_one(binary, path, a.timeout, False)
                 r["core_wall"] = c.get("wall") if c.get("status") != "timeout" else None
@@ -360,6 +365,23 @@ def main():
             json.dump({"rows": rows, "skipped_libraries": skipped}, f, indent=1)
 
 
+def roundtrip(binary, path, timeout, verdict):
+    """`same`, `differs: ..` or `export failed: ..`: the verdict of the spec's gr1 export."""
+    try:
+        out = subprocess.run([binary, "export", path, "--to", "gr1"], capture_output=True,
+                             text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return "export timed out"
+    if out.returncode != 0:
+        return "export failed: " + out.stderr.strip().splitlines()[0] if out.stderr.strip() else "export failed"
+    with tempfile.TemporaryDirectory() as d:
+        f = os.path.join(d, "exported.gr1")
+        with open(f, "w") as fh:
+            fh.write(out.stdout)
+        r = run_one(binary, f, timeout, True)
+    return "same" if r["status"] == verdict else "differs: " + r["status"]
+
+
 def report(rows, skipped, a, binary, no_core):
     out = []
     w = out.append
@@ -378,6 +400,12 @@ def report(rows, skipped, a, binary, no_core):
       "no expected verdict: %d" % (len(imported), len(agree), len(disagree),
                                    len([r for r in imported if r["agree"] is None])))
     w("* import errors: %d; timeouts: %d; crashes: %d" % (len(errors), len(timeouts), len(crashes)))
+    if a.roundtrip:
+        same = [r for r in imported if r.get("roundtrip") == "same"]
+        w("* exported to gr1 and checked again: %d of %d give the same verdict%s" % (
+            len(same), len(imported), "".join(
+                "; %s: %s" % (r["file"], r.get("roundtrip")) for r in imported
+                if r.get("roundtrip") != "same")))
     exp_err = [r for r in errors if r["expected"] == "error"]
     if exp_err:
         w("* of the import errors, expected (Spectra reports an error too): %d" % len(exp_err))

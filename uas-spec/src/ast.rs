@@ -279,6 +279,9 @@ pub enum ClauseBody {
     Init(Expr),
     /// `always e;`.
     Always(Expr),
+    /// `invariant e;`: `e` holds in every state, the initial one included (Spectra's `alw`;
+    /// `docs/language.md` §7).
+    Invariant(Expr),
     /// `infinitely_often e;`.
     InfinitelyOften(Expr),
     /// `topology var { A -- B, .. };` (or `topology(directed) var { A -> B }`).

@@ -1082,6 +1082,7 @@ impl<'a> Checker<'a> {
                     };
                     self.simple_clause(c, e, ctx, kind, label, scope);
                 }
+                ClauseBody::Invariant(e) => self.invariant(c, e, assume, label, scope),
                 ClauseBody::InfinitelyOften(e) => {
                     let kind = if assume {
                         ClauseKind::EnvJustice
@@ -1230,6 +1231,72 @@ impl<'a> Checker<'a> {
                 generated: false,
             });
         }
+    }
+
+    /// `invariant e;`, as Spectra's translator reads `alw e` (its `StateInvTranslator`):
+    /// * `e` uses `next`: the same as `always e`;
+    /// * a guarantee: `init e`, and `always e` if `e` reads an env variable, else
+    ///   `always next(e)` (the state the system moves to);
+    /// * an assumption over env variables only: `init e` and `always next(e)`; one that reads
+    ///   a sys variable: `always e`.
+    ///
+    /// The initial part is labelled `label (initially)`.
+    fn invariant(
+        &mut self,
+        c: &ast::Clause,
+        e: &ast::Expr,
+        assume: bool,
+        label: Option<String>,
+        scope: &Scope,
+    ) {
+        let (ctx, kind) = if assume {
+            (Ctx::EnvSafety, ClauseKind::EnvSafety)
+        } else {
+            (Ctx::SysSafety, ClauseKind::SysSafety)
+        };
+        self.ctx = ctx;
+        let Some(step) = self.bool_expr(e, scope) else {
+            return;
+        };
+        let mut env = false;
+        let mut sys = false;
+        step.visit_vars(&mut |v, _| match self.vars[v].owner {
+            Owner::Env => env = true,
+            _ => sys = true,
+        });
+        let as_always = step.mentions_next() || (assume && sys);
+        let push = |ck: &mut Self, kind, label, expr| {
+            ck.clauses.push(core::Clause {
+                kind,
+                label,
+                span: c.span,
+                expr,
+                generated: false,
+            });
+        };
+        if as_always {
+            push(self, kind, label, step);
+            return;
+        }
+        // Checked again for step 0, where past operators read their initial memory.
+        let (ictx, ikind) = if assume {
+            (Ctx::EnvInit, ClauseKind::EnvInit)
+        } else {
+            (Ctx::SysInit, ClauseKind::SysInit)
+        };
+        self.ctx = ictx;
+        let first = self.bool_expr(e, scope);
+        self.ctx = ctx;
+        let step = if !assume && env {
+            step
+        } else {
+            self.shift_next(&step, c.span)
+        };
+        if let Some(first) = first {
+            let l = label.as_ref().map(|l| format!("{l} (initially)"));
+            push(self, ikind, l, first);
+        }
+        push(self, kind, label, step);
     }
 
     fn topology(

@@ -922,7 +922,7 @@ impl<'a> Parser<'a> {
         };
         let kw_span = *kw_span;
         let body = match kw.as_str() {
-            "init" | "always" | "infinitely_often" => {
+            "init" | "always" | "invariant" | "infinitely_often" => {
                 let which = kw.clone();
                 self.bump();
                 let e = self.expr()?;
@@ -930,6 +930,7 @@ impl<'a> Parser<'a> {
                 match which.as_str() {
                     "init" => ClauseBody::Init(e),
                     "always" => ClauseBody::Always(e),
+                    "invariant" => ClauseBody::Invariant(e),
                     _ => ClauseBody::InfinitelyOften(e),
                 }
             }

@@ -458,6 +458,7 @@ impl Subst<'_> {
         let body = match &c.body {
             ClauseBody::Init(e) => ClauseBody::Init(self.expr(e)),
             ClauseBody::Always(e) => ClauseBody::Always(self.expr(e)),
+            ClauseBody::Invariant(e) => ClauseBody::Invariant(self.expr(e)),
             ClauseBody::InfinitelyOften(e) => ClauseBody::InfinitelyOften(self.expr(e)),
             ClauseBody::Topology {
                 directed,

@@ -12,7 +12,9 @@
 //!            | "predicate" IDENT "(" (type ("[" INT "]")* IDENT),* ")" (":" expr ";" | "{" expr ";"? "}")
 //!            | ("asm" | "assumption" | "gar" | "guarantee") (IDENT ":")? constraint
 //! type      := "boolean" | "Int" "(" INT ".." INT ")" | "{" IDENT ("," IDENT)* "}" | IDENT
-//! constraint:= ("ini")? expr ";" | ("G" | "alw" | "trans") expr ";" | ("GF" | "alwEv") expr ";"
+//! constraint:= ("ini" | "initially")? expr ";" | ("G" | "trans") expr ";"
+//!            | ("alw" | "always") expr ";"                   -- a state invariant: `invariant`
+//!            | ("GF" | "alwEv" | "alwaysEventually") expr ";"
 //! expr      := iff (("->" | "implies") expr)?                -- right-associative, loosest
 //! iff       := or (("<->" | "iff") or)*
 //! or        := and (("|" | "or" | "xor") and)*               -- one level, left-associative
@@ -236,6 +238,9 @@ impl P {
             false
         }
     }
+    fn eat_kw_any(&mut self, kws: &[&str]) -> bool {
+        kws.iter().any(|k| self.eat_kw(k))
+    }
     fn eat_kw(&mut self, kw: &str) -> bool {
         if self.is_kw(kw) {
             self.pos += 1;
@@ -402,7 +407,10 @@ impl P {
                 }
             }
             if dims.len() >= 16 {
-                return Err(Diagnostic::error(n.span, "an array has at most 16 dimensions"));
+                return Err(Diagnostic::error(
+                    n.span,
+                    "an array has at most 16 dimensions",
+                ));
             }
             dims.push(n);
         }
@@ -438,7 +446,10 @@ impl P {
                 if items.len() as i64 != *n {
                     return Err(Diagnostic::error(
                         span,
-                        format!("this row has {} elements, the define's size says {n}", items.len()),
+                        format!(
+                            "this row has {} elements, the define's size says {n}",
+                            items.len()
+                        ),
                     ));
                 }
             }
@@ -486,12 +497,14 @@ impl P {
                 locals.push((n, t));
                 continue;
             }
-            let kind = if self.eat_kw("ini") {
+            let kind = if self.eat_kw_any(&["ini", "initially"]) {
                 0
-            } else if self.eat_kw("alwEv") || self.eat_kw("GF") {
+            } else if self.eat_kw_any(&["GF", "alwEv", "alwaysEventually"]) {
                 2
-            } else if self.eat_kw("alw") || self.eat_kw("G") || self.eat_kw("trans") {
+            } else if self.eat_kw("G") || self.eat_kw("trans") {
                 1
+            } else if self.eat_kw("alw") || self.eat_kw("always") {
+                3
             } else {
                 0
             };
@@ -560,7 +573,7 @@ impl P {
                     }
                 }
                 _ => {
-                    self.eat_kw("ini");
+                    self.eat_kw_any(&["ini", "initially"]);
                     init.push(self.expr()?);
                 }
             }
@@ -1021,7 +1034,7 @@ struct SPattern {
     locals: Vec<(Ident, TypeExpr)>,
     /// Local enum types (their names and variants are made fresh per instance).
     enums: Vec<EnumDecl>,
-    /// `(kind, expr)`: 0 = ini, 1 = alw, 2 = alwEv.
+    /// `(kind, expr)`: 0 = ini, 1 = G / trans, 2 = alwEv, 3 = alw (a state invariant).
     clauses: Vec<(u8, Expr)>,
 }
 
@@ -1215,15 +1228,18 @@ fn module(
                     if p.is_kw("trig") {
                         return Err(p.unsupported(p.here(), "triggers (`trig [..] |=> [..]`) are"));
                     }
-                    let body = if p.eat_kw("ini") {
+                    let body = if p.eat_kw_any(&["ini", "initially"]) {
                         ClauseBody::Init(p.expr()?)
-                    } else if p.eat_kw("GF") || p.eat_kw("alwEv") {
+                    } else if p.eat_kw_any(&["GF", "alwEv", "alwaysEventually"]) {
                         ClauseBody::InfinitelyOften(p.expr()?)
                     } else if p.is_kw("G") && p.peek_at(1) == Some(&T::Ident("F".into())) {
                         p.pos += 2;
                         ClauseBody::InfinitelyOften(p.expr()?)
-                    } else if p.eat_kw("G") || p.eat_kw("alw") || p.eat_kw("trans") {
+                    } else if p.eat_kw("G") || p.eat_kw("trans") {
                         ClauseBody::Always(p.expr()?)
+                    } else if p.eat_kw("alw") || p.eat_kw("always") {
+                        // A state invariant (Spectra's `StateInvTranslator`), not `G`.
+                        ClauseBody::Invariant(p.expr()?)
                     } else if p.is_kw("F") || p.is_kw("alwEv") {
                         return Err(p.unsupported(p.here(), "`F` alone (not under `G`) is"));
                     } else {
@@ -1252,10 +1268,12 @@ fn module(
                     let mut k = 0;
                     while !p.eat_op("}") {
                         let cat = p.here();
-                        let body = if p.eat_kw("ini") {
+                        let body = if p.eat_kw_any(&["ini", "initially"]) {
                             ClauseBody::Init(p.expr()?)
-                        } else if p.eat_kw("G") || p.eat_kw("alw") || p.eat_kw("trans") {
+                        } else if p.eat_kw("G") || p.eat_kw("trans") {
                             ClauseBody::Always(p.expr()?)
+                        } else if p.eat_kw("alw") || p.eat_kw("always") {
+                            ClauseBody::Invariant(p.expr()?)
                         } else if p.is_kw("GF") || p.is_kw("alwEv") {
                             return Err(p.unsupported(p.here(), "liveness inside a `monitor` is"));
                         } else {
@@ -1411,6 +1429,10 @@ fn finish(mut m: Module, lib: Library) -> Result<File, Diagnostics> {
                 | ClauseBody::Always(Expr {
                     kind: ExprKind::Call(f, args),
                     ..
+                })
+                | ClauseBody::Invariant(Expr {
+                    kind: ExprKind::Call(f, args),
+                    ..
                 }) => lib
                     .patterns
                     .iter()
@@ -1495,6 +1517,7 @@ fn finish(mut m: Module, lib: Library) -> Result<File, Diagnostics> {
                 let body = match kind {
                     0 => ClauseBody::Init(e),
                     1 => ClauseBody::Always(e),
+                    3 => ClauseBody::Invariant(e),
                     _ => ClauseBody::InfinitelyOften(e),
                 };
                 kept.push(Clause {

@@ -116,7 +116,7 @@ fn constructs_mean_what_their_gr1_equivalents_mean() {
             guarantee {
                 init n == 0;
                 step: always next(n) == n | next(n) == n + 1 | next(n) == 0;
-                always level == LevelType::Hi -> n > 1;
+                invariant level == LevelType::Hi -> n > 1;
                 always next(c) == Color::Green -> next(level) == LevelType::Lo;
                 infinitely_often n == 3;
                 infinitely_often level == LevelType::Hi;
@@ -165,8 +165,8 @@ fn constructs_mean_what_their_gr1_equivalents_mean() {
         "machine D {
             env { a: bool, b: bool } sys { x: bool, y: bool }
             guarantee {
-                always x <-> (prev(a) | once(b)) & historically(a | b | prev(a));
-                always y <-> since(a, b) | triggered(a, b) | once(since(a, b)) | historically(a);
+                invariant x <-> (prev(a) | once(b)) & historically(a | b | prev(a));
+                invariant y <-> since(a, b) | triggered(a, b) | once(since(a, b)) | historically(a);
             }
         }",
     );
@@ -609,7 +609,7 @@ fn arrays_and_quantifiers_map_to_ours() {
                 always forall i in 0..=2 { next(grant[i]) -> next(req[i]) };
                 always forall i in 0..=1 { !(grant[i] & grant[i + 1]) };
                 always exists i in 0..=2 { grant[i] | busy == 0 };
-                always busy == ite(any(grant), 1, 0);
+                invariant busy == ite(any(grant), 1, 0);
                 infinitely_often all(req) -> grant[2];
             }
         }",
@@ -625,7 +625,8 @@ fn arrays_and_quantifiers_map_to_ours() {
                      & (next(grant_2) -> next(req_2));
                 always !(grant_0 & grant_1) & !(grant_1 & grant_2);
                 always grant_0 | grant_1 | grant_2 | busy == 0;
-                always busy == ite(grant_0 | grant_1 | grant_2, 1, 0);
+                init busy == ite(grant_0 | grant_1 | grant_2, 1, 0);
+                always next(busy == ite(grant_0 | grant_1 | grant_2, 1, 0));
                 infinitely_often req_0 & req_1 & req_2 -> grant_2;
             }
         }",
@@ -693,7 +694,7 @@ fn the_gr1_export_keeps_arrays_quantifiers_counters_and_past_operators() {
         "always forall i in 0..=2 { next(grant[i]) -> next(req[i]) };",
         "always forall i in 0..=1 { !(grant[i] & grant[i + 1]) };",
         "always exists i in 0..=2 { grant[i] | busy == 0 };",
-        "always busy == ite(any(grant), 1, 0);",
+        "invariant busy == ite(any(grant), 1, 0);",
         "infinitely_often all(req) -> grant[2];",
         "always grid[0][1] -> prev(tick) | once(grant[0]);",
         "always all(grid[1]) -> busy + sum(lvl) < 7 & (since(tick, grid[1][0]) | fair(anyreq));",
@@ -935,14 +936,14 @@ fn int_type_aliases_and_integer_defines() {
 #[test]
 fn prev_of_an_expression_with_next() {
     same(
-        "spec S\nenv Int(0..3) x;\nsys boolean up;\ngar alw up <-> PREV(next(x) - x = 1);\n",
+        "spec S\nenv Int(0..3) x;\nsys boolean up;\ngar G up <-> PREV(next(x) - x = 1);\n",
         "machine S { env { x: 0..=3 } sys { up: bool } aux { started: bool = false, px: 0..=3 }\n\
          guarantee { always next(started); always next(px) == x;\n\
          always up <-> started & x - px == 1; } }",
     );
     // The system must raise `up` infinitely often: it can only when the environment keeps
     // counting up.
-    let base = "spec S\nenv Int(0..3) x;\nsys boolean up;\ngar alw up <-> PREV(next(x) - x = 1);\ngar alwEv up;\n";
+    let base = "spec S\nenv Int(0..3) x;\nsys boolean up;\ngar G up <-> PREV(next(x) - x = 1);\ngar alwEv up;\n";
     assert!(!verdict(&spectra(base)));
     assert!(verdict(&spectra(&format!(
         "{base}asm alwEv next(x) = x + 1;\n"
@@ -991,12 +992,52 @@ fn array_defines() {
     );
     let e = errors("spec E\nenv boolean a;\ndefine d[3] := {a, a};\ndefine g[2] := {{a}, {a}};\n");
     assert!(
-        e.iter().any(|m| m == "3:16: this row has 2 elements, the define's size says 3"),
+        e.iter()
+            .any(|m| m == "3:16: this row has 2 elements, the define's size says 3"),
         "{e:?}"
     );
     let e = errors("spec E\nenv boolean a;\ndefine g[2] := {{a}, {a}};\n");
     assert!(
-        e.iter().any(|m| m == "3:17: this array define has fewer dimensions than its elements"),
+        e.iter()
+            .any(|m| m == "3:17: this array define has fewer dimensions than its elements"),
         "{e:?}"
     );
+}
+
+/// `alw e` is a state invariant (Spectra's `StateInvTranslator`), `G e` a transition
+/// constraint: each against its hand-written lowering, and a spec whose verdict depends on
+/// the difference (the tutorial's `GridL2` in small).
+#[test]
+fn alw_is_a_state_invariant_and_g_is_not() {
+    // A guarantee over sys variables only: `ini e` and `G next(e)`.
+    same(
+        "spec A\nenv boolean a;\nsys boolean b;\nsys boolean c;\ngar alw b -> c;\ngar G a -> next(b);\n",
+        "machine A { env { a: bool } sys { b: bool, c: bool }\n\
+         guarantee { init b -> c; always next(b -> c); always a -> next(b); } }",
+    );
+    // One that reads an env variable: `ini e` and `G e`.
+    same(
+        "spec A\nenv boolean a;\nsys boolean b;\ngar alw a -> b;\n",
+        "machine A { env { a: bool } sys { b: bool }\n\
+         guarantee { init a -> b; always a -> b; } }",
+    );
+    // An assumption over env variables: `ini e` and `G next(e)`; one that reads sys
+    // variables stays `G e`.
+    same(
+        "spec A\nenv boolean a;\nenv boolean d;\nsys boolean b;\nasm alw a | d;\nasm alw b -> a;\ngar GF a & b;\n",
+        "machine A { env { a: bool, d: bool } sys { b: bool }\n\
+         assume { init a | d; always next(a | d); always b -> a; }\n\
+         guarantee { infinitely_often a & b; } }",
+    );
+    // The system blocks the environment at step 0 with `u` (next(x) would be -1): allowed
+    // by `G`, not by `alw`.
+    let grid = |kw: &str| {
+        format!(
+            "spec G\nenv Int(0..1) x;\nsys boolean u;\nasm ini x = 0;\nasm G u -> next(x) = x - 1;\n\
+             gar {kw} x = 0 -> !u;\ngar G x = 0;\n"
+        )
+    };
+    assert!(verdict(&spectra(&grid("G"))));
+    assert!(!verdict(&spectra(&grid("alw"))));
+    assert!(!verdict(&spectra(&grid("always"))));
 }

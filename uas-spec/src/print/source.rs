@@ -188,7 +188,10 @@ fn item_exprs(it: &MachineItem, f: &mut impl FnMut(&Expr)) {
 fn clause_exprs(cs: &[Clause], f: &mut impl FnMut(&Expr)) {
     for c in cs {
         match &c.body {
-            ClauseBody::Init(e) | ClauseBody::Always(e) | ClauseBody::InfinitelyOften(e) => f(e),
+            ClauseBody::Init(e)
+            | ClauseBody::Always(e)
+            | ClauseBody::Invariant(e)
+            | ClauseBody::InfinitelyOften(e) => f(e),
             ClauseBody::For { values, body, .. } => {
                 values.iter().for_each(&mut *f);
                 clause_exprs(body, f);
@@ -355,6 +358,9 @@ fn clauses(out: &mut String, cs: &[Clause], ind: &str) {
             }
             ClauseBody::Always(e) => {
                 let _ = writeln!(out, "{ind}{label}always {};", expr(e, IFF));
+            }
+            ClauseBody::Invariant(e) => {
+                let _ = writeln!(out, "{ind}{label}invariant {};", expr(e, IFF));
             }
             ClauseBody::InfinitelyOften(e) => {
                 let _ = writeln!(out, "{ind}{label}infinitely_often {};", expr(e, IFF));
