@@ -1410,7 +1410,12 @@ fn module(
 fn finish(mut m: Module, lib: Library) -> Result<File, Diagnostics> {
     let mut errors = Vec::new();
     let mut counter: std::collections::HashMap<String, usize> = Default::default();
+    // The automaton clauses of instances used as assumptions: guarantees (below).
+    let mut observer_gars: Vec<Clause> = Vec::new();
     for is_asm in [true, false] {
+        if !is_asm {
+            m.guarantee.append(&mut observer_gars);
+        }
         let clauses = std::mem::take(if is_asm {
             &mut m.assume
         } else {
@@ -1502,9 +1507,9 @@ fn finish(mut m: Module, lib: Library) -> Result<File, Diagnostics> {
                     },
                     other => other.clone(),
                 };
-                // A pattern used as an assumption keeps its state in the environment's
-                // hands (it is a deterministic observer of the assumption's signals).
-                m.vars[if is_asm { 0 } else { 2 }].push(VarDecl {
+                // As Spectra's `PatternConstraintTranslator`: the locals are aux variables
+                // (the system's), whatever side the instance is on.
+                m.vars[2].push(VarDecl {
                     docs: Vec::new(),
                     name: Ident::new(format!("{prefix}{}", n.name), at),
                     ty,
@@ -1520,11 +1525,18 @@ fn finish(mut m: Module, lib: Library) -> Result<File, Diagnostics> {
                     3 => ClauseBody::Invariant(e),
                     _ => ClauseBody::InfinitelyOften(e),
                 };
-                kept.push(Clause {
+                let clause = Clause {
                     label: Some(Ident::new(format!("{inst}.{}", j + 1), at)),
                     body,
                     span: at,
-                });
+                };
+                // The initial and step constraints are the aux player's (guarantees); only
+                // the justice goes to the side that used the pattern.
+                if is_asm && *kind != 2 {
+                    observer_gars.push(clause);
+                } else {
+                    kept.push(clause);
+                }
             }
         }
         *(if is_asm {

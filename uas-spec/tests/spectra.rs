@@ -501,18 +501,20 @@ asm pRespondsToS(g1, !r1);
     // The same automata written out by hand.
     let b = gr1("machine Arbiter {
         enum R1 { S0, S1 } enum R2 { T0, T1 } enum A { U0, U1 }
-        env { r1: bool, r2: bool, asm_state: A }
+        env { r1: bool, r2: bool }
         sys { g1: bool, g2: bool }
-        aux { s1: R1, s2: R2 }
+        aux { s1: R1, s2: R2, asm_state: A }
         assume {
+            infinitely_often asm_state == A::U0;
+        }
+        guarantee {
+            // The assumption's automaton is the system's to track (Spectra's
+            // PatternConstraintTranslator); only its justice is assumed.
             init asm_state == A::U0;
             always asm_state == A::U0 & (!g1 | g1 & !r1) & next(asm_state) == A::U0
                  | asm_state == A::U0 & (g1 & r1) & next(asm_state) == A::U1
                  | asm_state == A::U1 & !r1 & next(asm_state) == A::U0
                  | asm_state == A::U1 & r1 & next(asm_state) == A::U1;
-            infinitely_often asm_state == A::U0;
-        }
-        guarantee {
             always !(g1 & g2);
             init s1 == R1::S0;
             always s1 == R1::S0 & (!r1 | r1 & g1) & next(s1) == R1::S0
