@@ -28,7 +28,8 @@
 //!            | primary
 //! primary   := "true" | "false" | "TRUE" | "FALSE" | INT | IDENT | IDENT "(" expr,* ")"
 //!            | IDENT ("[" expr "]")* ("." ("all" | "any" | "sum" | "min" | "max"))?
-//!            | ("forall" | "exists") IDENT "in" "Int" "(" INT ".." INT ")" "." expr
+//!            | ("forall" | "exists") IDENT "in" type "." expr  -- `Int(a..b)`: our quantifier;
+//!                                         -- `boolean`, an enum: the values written out
 //!            | "if" expr "then" expr "else" expr
 //!            | "next" "(" expr ")" | "(" expr ")"
 //! item      := ... | "monitor" type IDENT "{" (("ini" | "G" | "alw" | "trans")? expr ";")* "}"
@@ -191,6 +192,8 @@ struct P {
     /// `type T = Int(a..b);` and `type T = boolean;`: the type each alias stands for (enum
     /// aliases `type T = {A, B}` are enums of their own).
     aliases: std::collections::HashMap<String, TypeExpr>,
+    /// The values of each `type T = {A, B};` declared so far (for quantifiers over `T`).
+    enum_types: std::collections::HashMap<String, Vec<Ident>>,
 }
 
 impl P {
@@ -878,22 +881,28 @@ impl P {
                         if !self.eat_kw("in") {
                             return Err(self.unexpected("`in`"));
                         }
-                        if !self.is_kw("Int") {
-                            return Err(self.unsupported(
-                                self.here(),
-                                "quantifiers over anything but `Int(a..b)` are",
-                            ));
-                        }
-                        self.pos += 1;
-                        self.expect_op("(")?;
-                        let (lo, ls) = self.int()?;
-                        self.expect_op("..")?;
-                        let (hi, hs) = self.int()?;
-                        self.expect_op(")")?;
+                        let domain = self.quant_domain()?;
                         self.expect_op(".")?;
                         let body = self.nested(|p| p.expr())?;
                         let span = at.join(body.span);
-                        let q = if s == "forall" {
+                        let forall = s == "forall";
+                        let (lo, hi) = match domain {
+                            QuantDomain::Range(lo, hi) => (lo, hi),
+                            // Over the values of a boolean or an enum type: the conjunction
+                            // (disjunction) of the body at each value, written out.
+                            QuantDomain::Values(values) => {
+                                let mut terms = Vec::new();
+                                for val in values {
+                                    let mut map: std::collections::HashMap<String, Expr> =
+                                        Default::default();
+                                    map.insert(v.name.clone(), val);
+                                    terms.push(subst(&body, &map, span));
+                                }
+                                let op = if forall { BinOp::And } else { BinOp::Or };
+                                return Ok(Expr::new(balanced(op, terms).kind, span));
+                            }
+                        };
+                        let q = if forall {
                             Quantifier::Forall
                         } else {
                             Quantifier::Exists
@@ -902,8 +911,8 @@ impl P {
                             ExprKind::Quant {
                                 q,
                                 var: v,
-                                lo: Box::new(Expr::new(ExprKind::Int(lo), ls)),
-                                hi: Box::new(Expr::new(ExprKind::Int(hi), hs)),
+                                lo: Box::new(lo),
+                                hi: Box::new(hi),
                                 body: Box::new(body),
                             },
                             span,
@@ -983,6 +992,85 @@ impl P {
 }
 
 /// `t1 op t2 op ..` as a balanced tree (depth `log n`).
+/// What a Spectra quantifier ranges over (`forall x in T. e`, `T` a `VarType`).
+enum QuantDomain {
+    /// `Int(a..b)` or an alias of one: our quantifier.
+    Range(Expr, Expr),
+    /// `boolean`, an enum type or `{A, B}`: its values.
+    Values(Vec<Expr>),
+}
+
+impl P {
+    /// The domain of `forall x in T.`: `Int(a..b)` (bounds as in types), `boolean`, `{A, B}`
+    /// or the name of a type declared before (an enum or an `Int`/`boolean` alias).
+    fn quant_domain(&mut self) -> PResult<QuantDomain> {
+        let at = self.here();
+        if self.eat_kw("Int") {
+            self.expect_op("(")?;
+            let lo = self.bound()?;
+            self.expect_op("..")?;
+            let hi = self.bound()?;
+            self.expect_op(")")?;
+            return Ok(QuantDomain::Range(lo, hi));
+        }
+        if self.eat_kw("boolean") || self.eat_kw("bool") {
+            return Ok(QuantDomain::Values(vec![
+                Expr::new(ExprKind::Bool(false), at),
+                Expr::new(ExprKind::Bool(true), at),
+            ]));
+        }
+        if self.is_op("{") {
+            let vs = self.variants()?;
+            return Ok(QuantDomain::Values(
+                vs.into_iter()
+                    .map(|v| Expr::new(ExprKind::Path(vec![v]), at))
+                    .collect(),
+            ));
+        }
+        let n = self.ident("a type (`Int(a..b)`, `boolean`, `{A, B}` or a type name)")?;
+        if let Some(vs) = self.enum_types.get(&n.name) {
+            return Ok(QuantDomain::Values(
+                vs.iter()
+                    .map(|v| {
+                        let path = vec![Ident::new(n.name.clone(), at), v.clone()];
+                        Expr::new(ExprKind::Path(path), at)
+                    })
+                    .collect(),
+            ));
+        }
+        let alias = self.aliases.get(&n.name);
+        if let Some(TypeExpr::Named(e)) = alias {
+            if let Some(vs) = self.enum_types.get(&e.name) {
+                let e = e.name.clone();
+                return Ok(QuantDomain::Values(
+                    vs.iter()
+                        .map(|v| {
+                            let path = vec![Ident::new(e.clone(), at), v.clone()];
+                            Expr::new(ExprKind::Path(path), at)
+                        })
+                        .collect(),
+                ));
+            }
+        }
+        match alias {
+            Some(TypeExpr::Range(lo, hi, _)) => {
+                Ok(QuantDomain::Range((**lo).clone(), (**hi).clone()))
+            }
+            Some(TypeExpr::Bool(_)) => Ok(QuantDomain::Values(vec![
+                Expr::new(ExprKind::Bool(false), at),
+                Expr::new(ExprKind::Bool(true), at),
+            ])),
+            _ => Err(Diagnostic::error(
+                n.span,
+                format!(
+                    "unknown type `{}` (a quantifier's type is declared before it is used)",
+                    n.name
+                ),
+            )),
+        }
+    }
+}
+
 fn balanced(op: BinOp, mut terms: Vec<Expr>) -> Expr {
     if terms.len() == 1 {
         return terms.pop().expect("one term");
@@ -1067,6 +1155,7 @@ fn module(
         depth: 0,
         end,
         aliases: Default::default(),
+        enum_types: Default::default(),
     };
     let mut errors: Vec<Diagnostic> = Vec::new();
     let start = p.here();
@@ -1109,6 +1198,7 @@ fn module(
                     p.expect_op("=")?;
                     if p.is_op("{") {
                         let variants = p.variants()?;
+                        p.enum_types.insert(n.name.clone(), variants.clone());
                         enums.push(EnumDecl {
                             name: n,
                             variants,

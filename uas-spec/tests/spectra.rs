@@ -221,7 +221,7 @@ fn unsupported_constructs_are_spanned_errors_all_at_once() {
         "3:16: expected `{`, found `true`",
         "6:27: Spectra `.first` is recognized but not supported yet",
         "7:9: Spectra integer division is recognized but not supported yet",
-        "8:19: Spectra quantifiers over anything but `Int(a..b)` are recognized but not supported yet",
+        "8:19: unknown type `n` (a quantifier's type is declared before it is used)",
         "9:1: Spectra `weight` is recognized but not supported yet",
         "10:5: Spectra triggers (`trig [..] |=> [..]`) are recognized but not supported yet",
         "11:19: Spectra array type aliases are recognized but not supported yet",
@@ -1042,4 +1042,25 @@ fn alw_is_a_state_invariant_and_g_is_not() {
     assert!(verdict(&spectra(&grid("G"))));
     assert!(!verdict(&spectra(&grid("alw"))));
     assert!(!verdict(&spectra(&grid("always"))));
+}
+
+/// Quantifiers over any Spectra type: `Int(a..b)` and `Int` aliases stay quantifiers; over
+/// `boolean` and enum types the body is written out for each value.
+#[test]
+fn quantifiers_over_types() {
+    same(
+        "spec Q\ntype Color = {RED, GREEN, BLUE};\ntype Idx = Int(0..2);\nenv Color c;\n\
+         sys boolean[3] on;\nsys Color d;\n\
+         gar G forall k in Color. (c = k -> d != k);\n\
+         gar G exists b in boolean. (on[0] = b & on[1] != b);\n\
+         gar G forall i in Idx. on[i] -> d != RED;\n\
+         gar alwEv exists k in {RED, GREEN}. d = k;\n",
+        "machine Q { enum Color { RED, GREEN, BLUE } env { c: Color } sys { on: [bool; 3], d: Color }\n\
+         guarantee {\n\
+           always (c == Color::RED -> d != Color::RED) & (c == Color::GREEN -> d != Color::GREEN)\n\
+               & (c == Color::BLUE -> d != Color::BLUE);\n\
+           always (on[0] == false & on[1] != false) | (on[0] == true & on[1] != true);\n\
+           always forall i in 0..=2 { on[i] -> d != Color::RED };\n\
+           infinitely_often d == Color::RED | d == Color::GREEN; } }",
+    );
 }
