@@ -887,7 +887,7 @@ impl P {
                         let span = at.join(body.span);
                         let forall = s == "forall";
                         let (lo, hi) = match domain {
-                            QuantDomain::Range(lo, hi) => (lo, hi),
+                            QuantDomain::Range(lo, hi) => (*lo, *hi),
                             // Over the values of a boolean or an enum type: the conjunction
                             // (disjunction) of the body at each value, written out.
                             QuantDomain::Values(values) => {
@@ -995,7 +995,7 @@ impl P {
 /// What a Spectra quantifier ranges over (`forall x in T. e`, `T` a `VarType`).
 enum QuantDomain {
     /// `Int(a..b)` or an alias of one: our quantifier.
-    Range(Expr, Expr),
+    Range(Box<Expr>, Box<Expr>),
     /// `boolean`, an enum type or `{A, B}`: its values.
     Values(Vec<Expr>),
 }
@@ -1011,7 +1011,7 @@ impl P {
             self.expect_op("..")?;
             let hi = self.bound()?;
             self.expect_op(")")?;
-            return Ok(QuantDomain::Range(lo, hi));
+            return Ok(QuantDomain::Range(Box::new(lo), Box::new(hi)));
         }
         if self.eat_kw("boolean") || self.eat_kw("bool") {
             return Ok(QuantDomain::Values(vec![
@@ -1053,9 +1053,7 @@ impl P {
             }
         }
         match alias {
-            Some(TypeExpr::Range(lo, hi, _)) => {
-                Ok(QuantDomain::Range((**lo).clone(), (**hi).clone()))
-            }
+            Some(TypeExpr::Range(lo, hi, _)) => Ok(QuantDomain::Range(lo.clone(), hi.clone())),
             Some(TypeExpr::Bool(_)) => Ok(QuantDomain::Values(vec![
                 Expr::new(ExprKind::Bool(false), at),
                 Expr::new(ExprKind::Bool(true), at),
