@@ -15,12 +15,14 @@
 //! constraint:= ("ini" | "initially")? expr ";" | ("G" | "trans") expr ";"
 //!            | ("alw" | "always") expr ";"                   -- a state invariant: `invariant`
 //!            | ("GF" | "alwEv" | "alwaysEventually") expr ";"
-//! expr      := iff (("->" | "implies") expr)?                -- right-associative, loosest
+//! expr      := imp ("not"? "in" "{" value ("," value)* "}")?  -- the loosest (`TemporalInExpr`)
+//! value     := IDENT | INT | INT "-" INT | "true" | "false"    -- `a-b`: the range a..=b
+//! imp       := iff (("->" | "implies") imp)?                -- right-associative
 //! iff       := or (("<->" | "iff") or)*
 //! or        := and (("|" | "or" | "xor") and)*               -- one level, left-associative
 //! and       := past (("&" | "and") past)*
 //! past      := cmp (("S" | "SINCE" | "T" | "TRIGGERED") cmp)*
-//! cmp       := rem (("=" | "!=" | "<" | "<=" | ">" | ">=") rem)? | rem "in" "{" expr,* "}"
+//! cmp       := rem (("=" | "!=" | "<" | "<=" | ">" | ">=") rem)?
 //! rem       := sum (("mod" | "%") sum)?                      -- `mod` by a positive constant
 //! sum       := product (("+" | "-") product)*
 //! product   := unary ("*" unary)*
@@ -673,12 +675,72 @@ impl P {
 
     /// Spectra's grammar (`TemporalImpExpr`): `->` is the loosest operator (right
     /// associative), then `<->`.
+    /// Spectra's `TemporalInExpr`: an implication, optionally followed by
+    /// `not? in {v, ..}`, the loosest of all (`x in {1, 2}` alone, or in parentheses).
     fn expr(&mut self) -> PResult<Expr> {
+        let l = self.imp()?;
+        let negated = self.is_kw("not") && self.peek_at(1) == Some(&T::Ident("in".into()));
+        if !(negated || self.is_kw("in")) {
+            return Ok(l);
+        }
+        self.pos += if negated { 2 } else { 1 };
+        self.expect_op("{")?;
+        let mut vs = Vec::new();
+        loop {
+            vs.extend(self.in_values()?);
+            if self.eat_op("}") {
+                break;
+            }
+            self.expect_op(",")?;
+        }
+        let span = l.span.join(self.prev());
+        let e = Expr::new(ExprKind::In(Box::new(l), vs), span);
+        Ok(if negated {
+            Expr::new(ExprKind::Unary(UnOp::Not, Box::new(e)), span)
+        } else {
+            e
+        })
+    }
+
+    /// One `ValueInRange` of `in {..}`: a value (enum constant, integer, boolean) or an
+    /// integer range `a-b` (every value from `a` to `b`).
+    fn in_values(&mut self) -> PResult<Vec<Expr>> {
+        let at = self.here();
+        match self.peek().cloned() {
+            Some(T::Int(a)) => {
+                self.pos += 1;
+                if self.eat_op("-") {
+                    let (b, bs) = self.int()?;
+                    if b < a || b - a > 4096 {
+                        return Err(Diagnostic::error(
+                            at.join(bs),
+                            format!("the range {a}-{b} of `in` must go up, by at most 4096 values"),
+                        ));
+                    }
+                    return Ok((a..=b)
+                        .map(|v| Expr::new(ExprKind::Int(v), at.join(bs)))
+                        .collect());
+                }
+                Ok(vec![Expr::new(ExprKind::Int(a), at)])
+            }
+            Some(T::Ident(v)) => {
+                self.pos += 1;
+                Ok(vec![match v.as_str() {
+                    "true" | "TRUE" => Expr::new(ExprKind::Bool(true), at),
+                    "false" | "FALSE" => Expr::new(ExprKind::Bool(false), at),
+                    _ => Expr::new(ExprKind::Path(vec![Ident::new(v, at)]), at),
+                }])
+            }
+            _ => Err(self.unexpected("a value (a constant, an integer, `a-b`, `true` or `false`)")),
+        }
+    }
+
+    fn imp(&mut self) -> PResult<Expr> {
         self.nested(|p| {
             let l = p.iff()?;
             if p.is_op("->") || p.is_kw("implies") {
                 p.pos += 1;
-                let r = p.expr()?;
+                let r = p.imp()?;
                 return Ok(bin(BinOp::Implies, l, r));
             }
             Ok(l)
@@ -760,20 +822,6 @@ impl P {
             Some(T::Op("<=")) => BinOp::Le,
             Some(T::Op(">")) => BinOp::Gt,
             Some(T::Op(">=")) => BinOp::Ge,
-            Some(T::Ident(s)) if s == "in" => {
-                self.pos += 1;
-                self.expect_op("{")?;
-                let mut vs = Vec::new();
-                loop {
-                    vs.push(self.expr()?);
-                    if self.eat_op("}") {
-                        break;
-                    }
-                    self.expect_op(",")?;
-                }
-                let span = l.span.join(self.prev());
-                return Ok(Expr::new(ExprKind::In(Box::new(l), vs), span));
-            }
             _ => return Ok(l),
         };
         self.pos += 1;

@@ -128,7 +128,7 @@ fn constructs_mean_what_their_gr1_equivalents_mean() {
         "spec B
          env boolean a; env boolean b; sys boolean x; sys Int(0..2) k;
          gar G next(x) iff (a implies b) xor (not a and b or a & !b);
-         gar G next(k) in {0, 2} -> next(k) != 1 & next(k) <= 2 & next(k) >= 0 & next(k) - 1 < 2;",
+         gar G (next(k) in {0, 2}) -> next(k) != 1 & next(k) <= 2 & next(k) >= 0 & next(k) - 1 < 2;",
         "machine B {
             env { a: bool, b: bool } sys { x: bool, k: 0..=2 }
             guarantee {
@@ -1062,5 +1062,28 @@ fn quantifiers_over_types() {
            always (on[0] == false & on[1] != false) | (on[0] == true & on[1] != true);\n\
            always forall i in 0..=2 { on[i] -> d != Color::RED };\n\
            infinitely_often d == Color::RED | d == Color::GREEN; } }",
+    );
+}
+
+/// `in` is Spectra's loosest operator (`TemporalInExpr`), with `not in` and integer ranges
+/// `a-b` among the values (`{0-3}` is 0, 1, 2, 3, not `0 - 3`).
+#[test]
+fn in_not_in_and_value_ranges() {
+    same(
+        "spec N\ntype C = {R, G, B};\nenv Int(0..5) x;\nenv C c;\nsys boolean b;\n\
+         gar G b <-> (x not in {1, 2});\ngar G (x in {0-3, 5}) -> b | x = 0;\n\
+         gar G c in {R, B};\n",
+        "machine N { enum C { R, G, B } env { x: 0..=5, c: C } sys { b: bool }\n\
+         guarantee { always b <-> !(x == 1 | x == 2);\n\
+         always x == 0 | x == 1 | x == 2 | x == 3 | x == 5 -> b | x == 0;\n\
+         always c == C::R | c == C::B; } }",
+    );
+    // Written after `->` without parentheses, `in` takes the whole implication, as in
+    // Spectra's grammar: here that is a parse error at the `->` that follows.
+    let e = errors("spec N\nenv Int(0..5) x;\nsys boolean b;\ngar G x in {0-3} -> b;\n");
+    assert!(
+        e.iter()
+            .any(|m| m.starts_with("4:18: expected `;`, found `->`")),
+        "{e:?}"
     );
 }
