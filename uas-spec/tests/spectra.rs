@@ -342,6 +342,23 @@ mod hostile {
         "mod",
         "import",
         "counter",
+        "not",
+        "forall",
+        "exists",
+        ".",
+        "always",
+        "initially",
+        "monitor",
+        "pattern",
+        "var",
+        "inc:",
+        "overflow:",
+        "modulo",
+        "trig",
+        "|=>",
+        "2",
+        "true",
+        "C",
     ];
 
     proptest! {
