@@ -10,7 +10,7 @@
 //! array     := "{" (expr | array) ("," (expr | array))* "}"   -- an array define's body
 //! size      := INT | IDENT                                   -- an integer define
 //!            | "predicate" IDENT "(" (type ("[" INT "]")* IDENT),* ")" (":" expr ";" | "{" expr ";"? "}")
-//!            | ("asm" | "assumption" | "gar" | "guarantee") (IDENT ":")? constraint
+//!            | ("asm" | "assumption" | "gar" | "guarantee") (IDENT ("{" (type IDENT),+ "}")? ":")? constraint
 //! type      := "boolean" | "Int" "(" INT ".." INT ")" | "{" IDENT ("," IDENT)* "}" | IDENT
 //! constraint:= ("ini" | "initially")? expr ";" | ("G" | "trans") expr ";"
 //!            | ("alw" | "always") expr ";"                   -- a state invariant: `invariant`
@@ -1353,10 +1353,42 @@ fn module(
                 "asm" | "assumption" | "gar" | "guarantee" => {
                     p.pos += 1;
                     let is_asm = kw == "asm" || kw == "assumption";
+                    // `gar name{Int(0..3) i, C c}: e;`: one constraint per value of the
+                    // parameters (our `for` loops), named `name[0]`, `name[1]`, ..
+                    let mut loops: Vec<(Ident, Vec<Expr>)> = Vec::new();
                     let label = match (p.peek(), p.peek_at(1)) {
                         (Some(T::Ident(_)), Some(T::Op(":"))) => {
                             let l = p.ident("a name")?;
                             p.pos += 1;
+                            Some(l)
+                        }
+                        (Some(T::Ident(_)), Some(T::Op("{"))) => {
+                            let l = p.ident("a name")?;
+                            p.pos += 1;
+                            loop {
+                                let at = p.here();
+                                let values = match p.quant_domain()? {
+                                    QuantDomain::Values(vs) => vs,
+                                    QuantDomain::Range(lo, hi) => match (&lo.kind, &hi.kind) {
+                                        (ExprKind::Int(a), ExprKind::Int(b)) if a <= b && b - a <= 4096 => {
+                                            (*a..=*b).map(|v| Expr::new(ExprKind::Int(v), at)).collect()
+                                        }
+                                        _ => {
+                                            return Err(Diagnostic::error(
+                                                at.join(p.prev()),
+                                                "a constraint parameter ranges over integer literals `Int(a..b)`, `a <= b`, at most 4097 values",
+                                            ))
+                                        }
+                                    },
+                                };
+                                let v = p.ident("a parameter name")?;
+                                loops.push((v, values));
+                                if p.eat_op("}") {
+                                    break;
+                                }
+                                p.expect_op(",")?;
+                            }
+                            p.expect_op(":")?;
                             Some(l)
                         }
                         _ => None,
@@ -1382,11 +1414,19 @@ fn module(
                         ClauseBody::Init(p.expr()?)
                     };
                     p.expect_op(";")?;
-                    let c = Clause {
-                        label,
-                        body,
-                        span: at.join(p.prev()),
-                    };
+                    let span = at.join(p.prev());
+                    let mut c = Clause { label, body, span };
+                    for (var, values) in loops.into_iter().rev() {
+                        c = Clause {
+                            label: None,
+                            body: ClauseBody::For {
+                                var,
+                                values,
+                                body: vec![c],
+                            },
+                            span,
+                        };
+                    }
                     if is_asm {
                         assume.push(c);
                     } else {

@@ -1104,3 +1104,33 @@ fn in_not_in_and_value_ranges() {
         "{e:?}"
     );
 }
+
+/// Parameterized constraints (`gar serve{Int(0..2) i}: ..`) are one constraint per value, our
+/// `for` loops, named `serve[0]`, `serve[1]`, ..
+#[test]
+fn parameterized_constraints() {
+    let s = "spec P\ntype C = {R, G};\nenv boolean[3] req;\nsys boolean[3] grant;\nsys C col;\n\
+             gar serve{Int(0..2) i}: GF req[i] -> grant[i];\n\
+             gar g2{C c, boolean b}: G (col = c & b) -> grant[0] | !req[0];\n";
+    same(
+        s,
+        "machine P { enum C { R, G } env { req: [bool; 3] } sys { grant: [bool; 3], col: C }\n\
+         guarantee { for i in [0, 1, 2] { infinitely_often req[i] -> grant[i]; }\n\
+         for c in [C::R, C::G] { for b in [false, true] {\n\
+             always col == c & b -> grant[0] | !req[0]; } } } }",
+    );
+    let labels: Vec<String> = spectra(s)
+        .clauses
+        .iter()
+        .filter_map(|c| c.label.clone())
+        .collect();
+    for want in ["serve[0]", "serve[2]", "g2[G][true]"] {
+        assert!(labels.iter().any(|l| l == want), "{want} in {labels:?}");
+    }
+    let e = errors("spec P\nenv Int(0..3) x;\ndefine n := 2;\ngar g{Int(0..n) i}: G x != i;\n");
+    assert!(
+        e.iter()
+            .any(|m| m.contains("a constraint parameter ranges over integer literals")),
+        "{e:?}"
+    );
+}
