@@ -1768,13 +1768,7 @@ impl<'a> Checker<'a> {
         let id = &p[0];
         if let Some(Binding { arr: Some(a), .. }) = scope.get(&id.name) {
             let n = a.len();
-            self.err(
-                span,
-                format!(
-                    "`{}` is an array of {n} elements, not a single value: index it (`{}[i]`) or aggregate it (`all`, `any`, `count`, `sum`, `min`, `max`)",
-                    id.name, id.name
-                ),
-            );
+            self.not_a_single_value(span, &id.name, n);
             return None;
         }
         if let Some(b) = scope.get(&id.name) {
@@ -1812,13 +1806,7 @@ impl<'a> Checker<'a> {
         }
         if let Some(a) = self.arrays.get(&id.name) {
             let n: usize = a.dims.iter().product();
-            self.err(
-                span,
-                format!(
-                    "`{}` is an array of {n} elements, not a single value: index it (`{}[i]`) or aggregate it (`all`, `any`, `count`, `sum`, `min`, `max`)",
-                    id.name, id.name
-                ),
-            );
+            self.not_a_single_value(span, &id.name, n);
             return None;
         }
         if self.defines.contains_key(&id.name) {
@@ -1880,6 +1868,16 @@ impl<'a> Checker<'a> {
                 None
             }
         }
+    }
+
+    /// An array (variable or parameter) `name` of `n` elements used as a single value.
+    fn not_a_single_value(&mut self, span: Span, name: &str, n: usize) {
+        self.err(
+            span,
+            format!(
+                "`{name}` is an array of {n} elements, not a single value: index it (`{name}[i]`) or aggregate it (`all`, `any`, `count`, `sum`, `min`, `max`)"
+            ),
+        );
     }
 
     fn use_var(&mut self, v: usize, in_next: bool, span: Span) {
