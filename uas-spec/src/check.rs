@@ -2637,17 +2637,7 @@ impl Checker<'_> {
         if let Some(&var) = self.op_cache.get(&key) {
             return var;
         }
-        let var = self.vars.len();
-        let name = format!("__{}{}", op.name(), self.next_op);
-        self.next_op += 1;
-        self.vars.push(core::Var {
-            name: name.clone(),
-            owner: Owner::Sys,
-            domain: domain.clone(),
-            hidden: true,
-            span,
-            sense: None,
-        });
+        let (var, name) = self.hidden_var(op.name(), domain.clone(), span);
         let m = Expr::Var { var, next: false };
         let m_next = Expr::Var { var, next: true };
         let update = op_update(op, k, &m, xs);
@@ -2723,6 +2713,22 @@ impl Checker<'_> {
         ])
     }
 
+    /// A new hidden sys variable `__{what}N` (an operator's memory), with its name.
+    fn hidden_var(&mut self, what: &str, domain: Domain, span: Span) -> (usize, String) {
+        let var = self.vars.len();
+        let name = format!("__{what}{}", self.next_op);
+        self.next_op += 1;
+        self.vars.push(core::Var {
+            name: name.clone(),
+            owner: Owner::Sys,
+            domain,
+            hidden: true,
+            span,
+            sense: None,
+        });
+        (var, name)
+    }
+
     /// A memory variable that holds `v`'s value of the step before (its value at step 0 is
     /// the domain's first, and is never read: see [`Checker::prev_of_step`]).
     fn copy_var(&mut self, v: usize, span: Span) -> usize {
@@ -2731,17 +2737,7 @@ impl Checker<'_> {
             return var;
         }
         let domain = self.vars[v].domain.clone();
-        let var = self.vars.len();
-        let name = format!("__prev_value{}", self.next_op);
-        self.next_op += 1;
-        self.vars.push(core::Var {
-            name: name.clone(),
-            owner: Owner::Sys,
-            domain: domain.clone(),
-            hidden: true,
-            span,
-            sense: None,
-        });
+        let (var, name) = self.hidden_var("prev_value", domain.clone(), span);
         let m_next = Expr::Var { var, next: true };
         let now = Expr::Var {
             var: v,
