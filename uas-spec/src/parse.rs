@@ -18,13 +18,14 @@
 //! const_decl  := "pub"? "const" IDENT (":" IDENT)? "=" expr ";"
 //! var_block   := ("env" | "sys" | "aux") "{" var ("," var)* ","? "}"
 //! var         := doc* ("#" "[" "sense" "(" RUST_CLOSURE ")" "]")? IDENT ":" type ("=" expr)?
-//! type        := "bool" | sum "..=" sum | IDENT | "[" type ";" sum "]"   -- arrays: variables only
+//! type        := "bool" | sum "..=" sum | IDENT | "[" type ";" sum "]"   -- arrays: variables, define parameters
 //! define      := "define" IDENT ("(" (IDENT ":" type),* ")")? "=" expr ";"
 //! assume      := "assume" "{" clause* "}"
 //! guarantee   := "guarantee" "{" clause* "}"
 //! clause      := doc* (label ":")? body
 //! label       := IDENT ("." (IDENT | INT))*           -- `reach`, `sa.report`, `m.1`
-//! body        := "init" expr ";" | "always" expr ";" | "infinitely_often" expr ";"
+//! body        := "init" expr ";" | "always" expr ";" | "invariant" expr ";"
+//!              | "infinitely_often" expr ";"
 //!              | "topology" ("(" "directed" ")")? IDENT "{" edge ("," edge)* ","? "}" ";"?
 //!              | "for" IDENT "in" "[" expr ("," expr)* ","? "]" "{" clause* "}"
 //!              | path "(" (IDENT ("=" expr)?),* ")" ";"        -- a pattern instance
@@ -320,7 +321,14 @@ struct Parser<'a> {
     errors: Vec<Diagnostic>,
 }
 
-const CLAUSE_KEYWORDS: &[&str] = &["init", "always", "infinitely_often", "topology", "for"];
+const CLAUSE_KEYWORDS: &[&str] = &[
+    "init",
+    "always",
+    "invariant",
+    "infinitely_often",
+    "topology",
+    "for",
+];
 
 impl<'a> Parser<'a> {
     fn sub(&self, toks: &'a [Tok], end: Span) -> Parser<'a> {
@@ -916,9 +924,9 @@ impl<'a> Parser<'a> {
         let start = self.here();
         let label = self.label();
         let Some(Tok::Ident(kw, kw_span)) = self.peek() else {
-            return Err(
-                self.unexpected("`init`, `always`, `infinitely_often`, `topology` or `for`")
-            );
+            return Err(self.unexpected(
+                "`init`, `always`, `invariant`, `infinitely_often`, `topology` or `for`",
+            ));
         };
         let kw_span = *kw_span;
         let body = match kw.as_str() {

@@ -115,6 +115,7 @@ const RESERVED: &[&str] = &[
     "guarantee",
     "init",
     "always",
+    "invariant",
     "infinitely_often",
     "topology",
     "directed",
