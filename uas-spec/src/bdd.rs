@@ -88,6 +88,8 @@ struct Arena {
     table: Vec<u32>,
     or_memo: Memo,
     limit: usize,
+    /// Calls of [`Arena::or`] past the terminal cases (a measure of work).
+    steps: u64,
 }
 
 impl Arena {
@@ -102,6 +104,7 @@ impl Arena {
             table: vec![EMPTY; cap],
             or_memo: Memo::new(hint),
             limit,
+            steps: 0,
         }
     }
 
@@ -164,6 +167,7 @@ impl Arena {
             return Ok(a);
         }
         let (a, b) = if a < b { (a, b) } else { (b, a) };
+        self.steps += 1;
         if let Some(r) = self.or_memo.get(a, b) {
             return Ok(r);
         }
@@ -239,6 +243,12 @@ struct AndExists<'a> {
     quant: &'a VarMask,
     arena: Arena,
     cache: Memo,
+    /// Calls of [`AndExists::rec`] (a measure of work).
+    steps: u64,
+    /// The pointer of `b` that stands for `false` (1 instead of 0 when `b` is negated).
+    b_false: u32,
+    /// The pointer of `b` that stands for `true`.
+    b_true: u32,
 }
 
 impl AndExists<'_> {
@@ -253,10 +263,12 @@ impl AndExists<'_> {
     }
 
     fn rec(&mut self, pa: u32, pb: u32) -> Result<u32, NodeLimitExceeded> {
-        if pa == ZERO || pb == ZERO {
+        self.steps += 1;
+        // `b_false`/`b_true`: the terminals of `b`, swapped when `b` is read negated.
+        if pa == ZERO || pb == self.b_false {
             return Ok(ZERO);
         }
-        if pa == ONE && pb == ONE {
+        if pa == ONE && pb == self.b_true {
             return Ok(ONE);
         }
         if let Some(r) = self.cache.get(pa, pb) {
@@ -299,10 +311,40 @@ fn root(b: &Bdd) -> u32 {
     }
 }
 
+thread_local! {
+    static WORK: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// The recursion steps that [`and_exists`] (and [`exists`]) took so far on this thread: a
+/// deterministic measure of work, for comparing encodings by trial.
+pub fn work() -> u64 {
+    WORK.with(|w| w.get())
+}
+
 /// `∃ {v | quant[v]}. a ∧ b`, failing if the result table grows beyond `limit` nodes.
 pub fn and_exists(
     a: &Bdd,
     b: &Bdd,
+    quant: &VarMask,
+    limit: usize,
+) -> Result<Bdd, NodeLimitExceeded> {
+    and_exists_neg(a, b, false, quant, limit)
+}
+
+/// `∃ {v | quant[v]}. a ∧ ¬b`, without building `¬b`.
+pub fn and_not_exists(
+    a: &Bdd,
+    b: &Bdd,
+    quant: &VarMask,
+    limit: usize,
+) -> Result<Bdd, NodeLimitExceeded> {
+    and_exists_neg(a, b, true, quant, limit)
+}
+
+fn and_exists_neg(
+    a: &Bdd,
+    b: &Bdd,
+    negate_b: bool,
     quant: &VarMask,
     limit: usize,
 ) -> Result<Bdd, NodeLimitExceeded> {
@@ -315,10 +357,14 @@ pub fn and_exists(
         quant,
         arena: Arena::new(num_vars, limit, hint),
         cache: Memo::new(hint),
+        steps: 0,
+        b_false: if negate_b { ONE } else { ZERO },
+        b_true: if negate_b { ZERO } else { ONE },
     };
     // Terminal pointers are 0/1 in biodivine's arrays too, so roots map directly.
-    let r = op.rec(root(a), root(b))?;
-    Ok(op.arena.export(r))
+    let r = op.rec(root(a), root(b));
+    WORK.with(|w| w.set(w.get() + op.steps + op.arena.steps));
+    Ok(op.arena.export(r?))
 }
 
 /// `∃ {v | quant[v]}. a`.
@@ -327,6 +373,14 @@ pub fn exists(a: &Bdd, quant: &VarMask, limit: usize) -> Result<Bdd, NodeLimitEx
     let t =
         Bdd::from_nodes(&[BddNode::mk_zero(n), BddNode::mk_one(n)]).expect("true is a valid BDD");
     and_exists(a, &t, quant, limit)
+}
+
+/// `∃ {v | quant[v]}. ¬a`, without building `¬a`.
+pub fn not_exists(a: &Bdd, quant: &VarMask, limit: usize) -> Result<Bdd, NodeLimitExceeded> {
+    let n = a.num_vars();
+    let t =
+        Bdd::from_nodes(&[BddNode::mk_zero(n), BddNode::mk_one(n)]).expect("true is a valid BDD");
+    and_not_exists(&t, a, quant, limit)
 }
 
 /// Renames every variable `v` of `b` to `v + delta` (a negative `delta` renames down).
@@ -374,6 +428,24 @@ mod tests {
             let expect = a.and(&b).exists(&qs);
             let got = and_exists(&a, &b, &mask, 1 << 20).unwrap();
             assert!(got.iff(&expect).is_true(), "mask {mask_bits:b}");
+            let expect_not = a.and_not(&b).exists(&qs);
+            let got_not = and_not_exists(&a, &b, &mask, 1 << 20).unwrap();
+            assert!(got_not.iff(&expect_not).is_true(), "mask {mask_bits:b}");
+            let t = vars.mk_true();
+            let f = vars.mk_false();
+            assert!(and_not_exists(&a, &f, &mask, 1 << 20)
+                .unwrap()
+                .iff(&a.exists(&qs))
+                .is_true());
+            assert!(and_not_exists(&a, &t, &mask, 1 << 20).unwrap().is_false());
+            assert!(and_not_exists(&t, &b, &mask, 1 << 20)
+                .unwrap()
+                .iff(&b.not().exists(&qs))
+                .is_true());
+            assert!(not_exists(&b, &mask, 1 << 20)
+                .unwrap()
+                .iff(&b.not().exists(&qs))
+                .is_true());
             assert!(exists(&a, &mask, 1 << 20)
                 .unwrap()
                 .iff(&a.exists(&qs))

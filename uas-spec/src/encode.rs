@@ -13,15 +13,19 @@
 //!   a few steps of the first inner fixpoint are run under each, and the one whose products
 //!   stay smallest wins. (The size of the transition relation alone is a poor predictor of
 //!   the solving time: see `docs/PERFORMANCE.md`.)
-//! * Transition clauses are grouped into clusters of a bounded size (default 200 000 nodes,
-//!   which keeps the AMBA and GenBuf relations in one piece: measured, splitting them made
-//!   AMBA 4 five times slower and blew up GenBuf 40), ordered so that each
-//!   primed variable can be quantified right after the last cluster that mentions it.
+//! * Transition clauses are ordered greedily, IWLS95-style (next the clause that lets the most
+//!   primed variables retire, less the variables it brings into the product), grouped into
+//!   clusters of a bounded size, and each primed variable is quantified right after the last
+//!   cluster that mentions it. The cap is 200 000 nodes by default (one cluster for the AMBA
+//!   and GenBuf relations); under the automatic order, caps of 150 to 1200 nodes are tried
+//!   for the system relation as well, by the same kind of trial counting the recursion steps
+//!   of the products, and the cheapest partition is kept. One cluster wins on GenBuf (where
+//!   partitions build large intermediate products); on AMBA a few clusters of a few hundred
+//!   nodes run 2-3 times faster (`docs/PERFORMANCE.md`).
 
 use crate::bdd::{self, NodeLimitExceeded};
 use crate::core::{ClauseKind, Domain, Expr, Owner, Spec, VarId};
 use biodivine_lib_bdd::{op_function, Bdd, BddVariable, BddVariableSet};
-use std::collections::HashSet;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// How to choose the variable order.
@@ -44,7 +48,8 @@ pub enum OrderChoice {
 pub struct EncodeOptions {
     /// Variable order.
     pub order: OrderChoice,
-    /// Largest BDD cluster of transition clauses, in nodes.
+    /// Largest BDD cluster of transition clauses, in nodes. Under [`OrderChoice::Auto`],
+    /// smaller caps for the system relation are tried as well and the cheapest is kept.
     pub cluster_size: usize,
     /// Node budget of every operation.
     pub node_limit: usize,
@@ -136,6 +141,28 @@ impl Relation {
         Ok(r)
     }
 
+    /// `∃ owner's primed variables. (∧ clusters) ∧ ¬target`, without building `¬target`.
+    pub fn and_not_exists(&self, target: &Bdd, limit: usize) -> Result<Bdd, NodeLimitExceeded> {
+        // Quantifying the variables no cluster mentions first shrinks the target cheaply
+        // (measured: folding them into the first product is slower).
+        let (mut r, rest) = if self.pre_quantify.iter().any(|b| *b) {
+            let t = bdd::not_exists(target, &self.pre_quantify, limit)?;
+            (t, &self.clusters[..])
+        } else if let Some((first, rest)) = self.clusters.split_first() {
+            let t = bdd::and_not_exists(&first.bdd, target, &first.quantify, limit)?;
+            (t, rest)
+        } else {
+            return Ok(target.not());
+        };
+        for c in rest {
+            if r.is_false() {
+                return Ok(r);
+            }
+            r = bdd::and_exists(&c.bdd, &r, &c.quantify, limit)?;
+        }
+        Ok(r)
+    }
+
     /// Total nodes of the clusters.
     pub fn size(&self) -> usize {
         self.clusters.iter().map(|c| c.bdd.size()).sum()
@@ -175,6 +202,9 @@ pub struct Game {
     pub sys_justice: Vec<Bdd>,
     /// The node budget of every operation.
     pub node_limit: usize,
+    /// The largest cluster of the system relation in nodes (chosen by trial under the
+    /// automatic order).
+    pub sys_cluster_size: usize,
 }
 
 impl Game {
@@ -589,25 +619,30 @@ fn encode_by_trial(
     }
     // Cheapest first: sort by the size of the system relation (with the probe's budget), so
     // that the first trial is the transition-size choice and bounds the others.
-    let mut sized: Vec<(usize, Vec<VarId>)> = Vec::new();
+    let mut sized: Vec<(usize, bool, Vec<VarId>)> = Vec::new();
     for order in candidates {
         // Far past the smallest size so far a candidate is not tried, so stop building it
         // there (intermediate conjunctions can exceed the final size, hence the margin).
         let cap = sized
             .iter()
-            .map(|(s, _)| *s)
+            .map(|(s, _, _)| *s)
             .min()
             .map_or(200_000, |s| s.saturating_mul(50).clamp(20_000, 200_000));
         match probe_order(spec, &order, opts, cap) {
-            Ok(size) => sized.push((size, order)),
+            Ok(size) => sized.push((size, size > cap, order)),
             Err(EncodeError::NodeLimit(_)) => {}
             Err(e) => return Err(e),
         }
     }
-    sized.sort_by_key(|(size, _)| *size);
-    let smallest = sized.first().map_or(0, |(s, _)| *s);
-    let mut best: Option<(usize, Game)> = None;
-    for (size, order) in sized {
+    sized.sort_by_key(|(size, _, _)| *size);
+    let smallest = sized.first().map_or(0, |(s, _, _)| *s);
+    // A relation that outgrew the probe's budget (50 times the smallest so far, between
+    // 20 000 and 200 000 nodes) is far larger than one that did not, though its reported size
+    // (budget plus clause sizes) may fall within 8 times the smallest: not worth encoding
+    // (on GenBuf 64, four such orders, each over a million nodes, took most of the encoding).
+    let any_fits = sized.iter().any(|(_, exceeded, _)| !exceeded);
+    let mut best: Option<(usize, u64, Game, ClauseBdds)> = None;
+    for (size, exceeded, order) in sized {
         if opts
             .cancel
             .as_ref()
@@ -616,10 +651,12 @@ fn encode_by_trial(
             return Err(EncodeError::Cancelled);
         }
         // Orders whose relation is far larger than the smallest are not tried.
-        if best.is_some() && size > smallest.saturating_mul(8).max(1000) {
+        if best.is_some() && (size > smallest.saturating_mul(8).max(1000) || exceeded && any_fits) {
             continue;
         }
-        let game = match encode_with_order(spec, &order, opts) {
+        let encoded = ClauseBdds::with_order(spec, &order, opts)
+            .and_then(|bank| Ok((bank.game(spec, |_| true)?, bank)));
+        let (game, bank) = match encoded {
             Ok(g) => g,
             Err(EncodeError::NodeLimit(_)) => continue,
             Err(e) => return Err(e),
@@ -631,32 +668,83 @@ fn encode_by_trial(
             .saturating_mul(20)
             .max(100_000)
             .min(opts.node_limit);
-        let limit = best.as_ref().map_or(first_limit, |(c, _)| *c + 3);
-        if let Ok(cost) = trial_cost(&game, limit, opts.cancel.as_deref()) {
-            if best.as_ref().is_none_or(|(c, _)| cost < *c) {
-                best = Some((cost, game));
+        let limit = best.as_ref().map_or(first_limit, |(c, _, _, _)| *c + 3);
+        if let Ok(Some((cost, work))) = trial_cost(&game, limit, u64::MAX, opts.cancel.as_deref()) {
+            if best.as_ref().is_none_or(|(c, _, _, _)| cost < *c) {
+                best = Some((cost, work, game, bank));
             }
         }
     }
     match best {
-        Some((_, g)) => Ok(g),
+        Some((_, work, g, bank)) => choose_partition(spec, g, work, &bank, opts),
         None => encode_with_order(spec, &order_first_use(spec, supports), opts),
     }
 }
 
+/// Cluster caps tried for the system relation besides the configured one.
+const TRIAL_CAPS: [usize; 4] = [150, 300, 600, 1200];
+
+/// Re-partitions the system relation of `game` into clusters of at most each of
+/// [`TRIAL_CAPS`] nodes (those below the configured cap) and keeps the partition whose trial
+/// ([`trial_cost`]) does the least work (`work` is that of `game`). One cluster is best for
+/// GenBuf; on AMBA, a few clusters of a few hundred nodes each quantify early enough to more
+/// than halve the solving time.
+fn choose_partition(
+    spec: &Spec,
+    game: Game,
+    work: u64,
+    bank: &ClauseBdds,
+    opts: &EncodeOptions,
+) -> Result<Game, EncodeError> {
+    let cancel = opts.cancel.as_deref();
+    let mut best_work = work;
+    let mut best = game;
+    // A candidate's single product may not grow far beyond what the whole relation builds.
+    let limit = opts
+        .node_limit
+        .min(best.sys_trans.size().saturating_mul(40).max(200_000));
+    let mut tried: Vec<Vec<usize>> = vec![cluster_sizes(&best.sys_trans)];
+    for cap in TRIAL_CAPS.into_iter().filter(|c| *c < opts.cluster_size) {
+        let g = match bank.game_with(spec, |_| true, cap) {
+            Ok(g) => g,
+            Err(EncodeError::NodeLimit(_)) => continue,
+            Err(e) => return Err(e),
+        };
+        let sizes = cluster_sizes(&g.sys_trans);
+        if tried.contains(&sizes) {
+            continue;
+        }
+        tried.push(sizes);
+        if let Ok(Some((_, w))) = trial_cost(&g, limit, best_work, cancel) {
+            if w < best_work {
+                best_work = w;
+                best = g;
+            }
+        }
+    }
+    Ok(best)
+}
+
+fn cluster_sizes(r: &Relation) -> Vec<usize> {
+    r.clusters.iter().map(|c| c.bdd.size()).collect()
+}
+
 /// Nodes of the system products built by a few steps of the first inner fixpoint,
 /// `X := (J^s_0 ∧ ◯true) ∨ (¬J^e_0 ∧ ◯X)` from `X = true`: where the solver's time goes,
-/// measured under this encoding's order.
+/// measured under this encoding's order; and the work of those steps ([`bdd::work`]), or
+/// `None` once it exceeds `budget`.
 fn trial_cost(
     g: &Game,
     limit: usize,
+    budget: u64,
     cancel: Option<&AtomicBool>,
-) -> Result<usize, NodeLimitExceeded> {
+) -> Result<Option<(usize, u64)>, NodeLimitExceeded> {
+    let w0 = bdd::work();
     let mut cost = 0;
     let mut cox = |s: &Bdd| -> Result<Bdd, NodeLimitExceeded> {
         let sys = g.sys_trans.and_exists(&g.prime(s), limit)?;
         cost += sys.size();
-        let bad = g.env_trans.and_exists(&sys.not(), limit)?;
+        let bad = g.env_trans.and_not_exists(&sys, limit)?;
         Ok(bad.not())
     };
     let t = g.vars.mk_true();
@@ -664,7 +752,7 @@ fn trial_cost(
     let nj = g.env_justice[0].not();
     let mut x = t;
     for _ in 0..6 {
-        if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+        if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) || bdd::work() - w0 > budget {
             break;
         }
         let xn = start.or(&nj.and(&cox(&x)?));
@@ -673,7 +761,8 @@ fn trial_cost(
         }
         x = xn;
     }
-    Ok(cost)
+    let work = bdd::work() - w0;
+    Ok((work <= budget).then_some((cost, work)))
 }
 
 /// Size of the monolithic system transition relation under `order`; past the probe budget,
@@ -765,24 +854,33 @@ pub struct ClauseBdds {
     /// Domain constraints: env and sys initial (unprimed), env and sys transition (primed).
     domains: [Vec<Bdd>; 4],
     cluster_size: usize,
+    /// Cluster cap of the system relation (the order trial may choose one below
+    /// `cluster_size`).
+    sys_cluster_size: usize,
     node_limit: usize,
 }
 
 impl ClauseBdds {
     /// Encodes every clause of `spec`, choosing the order as [`encode`] does.
     pub fn new(spec: &Spec, opts: &EncodeOptions) -> Result<ClauseBdds, EncodeError> {
-        let order = match opts.order {
-            OrderChoice::Auto => encode(spec, opts)?.order,
+        let (order, sys_cluster_size) = match opts.order {
+            OrderChoice::Auto => {
+                let g = encode(spec, opts)?;
+                (g.order, g.sys_cluster_size)
+            }
             _ => {
                 let supports = clause_supports(spec);
-                match opts.order {
+                let order = match opts.order {
                     OrderChoice::Declaration => order_declaration(spec),
                     OrderChoice::FirstUse => order_first_use(spec, &supports),
                     _ => order_force(spec, &supports, &order_first_use(spec, &supports)),
-                }
+                };
+                (order, opts.cluster_size)
             }
         };
-        ClauseBdds::with_order(spec, &order, opts)
+        let mut bank = ClauseBdds::with_order(spec, &order, opts)?;
+        bank.sys_cluster_size = sys_cluster_size;
+        Ok(bank)
     }
 
     /// Encodes every clause of `spec` under `order`.
@@ -830,6 +928,7 @@ impl ClauseBdds {
             clauses,
             domains,
             cluster_size: opts.cluster_size,
+            sys_cluster_size: opts.cluster_size,
             node_limit: opts.node_limit,
         })
     }
@@ -846,6 +945,16 @@ impl ClauseBdds {
 
     /// The game of the clauses `i` with `keep(i)` (domain constraints are always kept).
     pub fn game(&self, spec: &Spec, keep: impl Fn(usize) -> bool) -> Result<Game, EncodeError> {
+        self.game_with(spec, keep, self.sys_cluster_size)
+    }
+
+    /// [`ClauseBdds::game`] with the system relation in clusters of at most `cap` nodes.
+    pub fn game_with(
+        &self,
+        spec: &Spec,
+        keep: impl Fn(usize) -> bool,
+        cap: usize,
+    ) -> Result<Game, EncodeError> {
         let limit = self.node_limit;
         let check = |b: Bdd| -> Result<Bdd, EncodeError> {
             if b.size() > limit {
@@ -891,7 +1000,7 @@ impl ClauseBdds {
         }
         let [env_primed, sys_primed, env_unprimed, sys_unprimed] = self.masks.clone();
         let env_trans = partition(env_safety, &env_primed, self.cluster_size, limit)?;
-        let sys_trans = partition(sys_safety, &sys_primed, self.cluster_size, limit)?;
+        let sys_trans = partition(sys_safety, &sys_primed, cap, limit)?;
         Ok(Game {
             vars: self.vars.clone(),
             var_bits: self.var_bits.clone(),
@@ -908,12 +1017,19 @@ impl ClauseBdds {
             env_justice,
             sys_justice,
             node_limit: limit,
+            sys_cluster_size: cap,
         })
     }
 }
 
-/// Orders the clauses greedily so that quantifiable variables retire early, groups
-/// neighbours into clusters of at most `cap` nodes, and computes the schedule.
+/// Orders the clauses greedily (IWLS95-style), groups neighbours into clusters of at most
+/// `cap` nodes, and computes the schedule.
+///
+/// The order starts from a target that mentions every primed variable (a primed state set)
+/// and repeatedly takes the clause that lets the most quantifiable variables retire (no other
+/// remaining clause mentions them) minus the variables it brings into the product for the
+/// first time; ties go to the smaller clause. Each quantifiable variable is then quantified
+/// right after the last cluster that mentions it.
 fn partition(
     clauses: Vec<Bdd>,
     primed: &[bool],
@@ -921,68 +1037,103 @@ fn partition(
     limit: usize,
 ) -> Result<Relation, EncodeError> {
     let nv = primed.len();
-    let mut items: Vec<(Bdd, HashSet<usize>)> = clauses
-        .into_iter()
-        .filter(|b| !b.is_true())
-        .map(|b| {
-            let s: HashSet<usize> = b
-                .support_set()
-                .into_iter()
-                .map(|v| v.to_index())
-                .filter(|i| primed[*i])
-                .collect();
-            (b, s)
-        })
+    let clauses: Vec<Bdd> = clauses.into_iter().filter(|b| !b.is_true()).collect();
+    let supports: Vec<Vec<usize>> = clauses
+        .iter()
+        .map(|b| b.support_set().into_iter().map(|v| v.to_index()).collect())
         .collect();
-    // Greedy: repeatedly take the clause whose quantifiable variables occur in the fewest
-    // other remaining clauses (those retire soonest); prefer small supports.
-    let mut ordered: Vec<(Bdd, HashSet<usize>)> = Vec::new();
+    let quant: Vec<Vec<usize>> = supports
+        .iter()
+        .map(|s| s.iter().copied().filter(|v| primed[*v]).collect())
+        .collect();
+    let n = clauses.len();
+    // `count[v]`: remaining clauses that mention quantifiable `v`; `seen[v]`: whether the
+    // product mentions `v` (at the start, the target mentions the primed variables).
     let mut count = vec![0usize; nv];
-    for (_, s) in &items {
-        for &v in s {
+    let mut occ_q: Vec<Vec<usize>> = vec![Vec::new(); nv];
+    let mut occ_s: Vec<Vec<usize>> = vec![Vec::new(); nv];
+    let mut seen: Vec<bool> = (0..nv).map(|v| v % 2 == 1).collect();
+    for i in 0..n {
+        for &v in &quant[i] {
             count[v] += 1;
+            occ_q[v].push(i);
+        }
+        for &v in &supports[i] {
+            occ_s[v].push(i);
         }
     }
-    while !items.is_empty() {
-        let mut best = 0;
+    let mut retire: Vec<i64> = (0..n)
+        .map(|i| quant[i].iter().filter(|v| count[**v] == 1).count() as i64)
+        .collect();
+    let mut new: Vec<i64> = (0..n)
+        .map(|i| supports[i].iter().filter(|v| !seen[**v]).count() as i64)
+        .collect();
+    let mut alive = vec![true; n];
+    let mut ordered: Vec<usize> = Vec::with_capacity(n);
+    for _ in 0..n {
+        let mut best = usize::MAX;
         let mut best_score = (i64::MIN, i64::MIN);
-        for (i, (_, s)) in items.iter().enumerate() {
-            let retire = s.iter().filter(|v| count[**v] == 1).count() as i64;
-            let score = (retire, -(s.len() as i64));
+        for i in (0..n).filter(|i| alive[*i]) {
+            let score = (retire[i] - new[i], -(clauses[i].size() as i64));
             if score > best_score {
                 best_score = score;
                 best = i;
             }
         }
-        let it = items.swap_remove(best);
-        for &v in &it.1 {
+        alive[best] = false;
+        ordered.push(best);
+        for &v in &quant[best] {
             count[v] -= 1;
-        }
-        ordered.push(it);
-    }
-    // Cluster consecutive clauses up to the size cap.
-    let mut clusters: Vec<(Bdd, HashSet<usize>)> = Vec::new();
-    for (b, s) in ordered {
-        if let Some((cb, cs)) = clusters.last_mut() {
-            if cb.size() < cap {
-                if let Some(joined) =
-                    Bdd::binary_op_with_limit(cap.max(limit.min(cap * 4)), cb, &b, op_function::and)
-                {
-                    if joined.size() <= cap {
-                        *cb = joined;
-                        cs.extend(s);
-                        continue;
-                    }
+            if count[v] == 1 {
+                if let Some(&j) = occ_q[v].iter().find(|j| alive[**j]) {
+                    retire[j] += 1;
                 }
             }
         }
-        clusters.push((b, s));
+        for &v in &supports[best] {
+            if !seen[v] {
+                seen[v] = true;
+                for &j in occ_s[v].iter().filter(|j| alive[**j]) {
+                    new[j] -= 1;
+                }
+            }
+        }
+    }
+    let mut clusters: Vec<Bdd> = Vec::new();
+    // When the whole conjunction fits, build it as a balanced tree of neighbours in that
+    // order: conjoining the clauses one by one into a growing relation costs its size per
+    // clause (most of the encoding time of GenBuf 64).
+    if let Some(all) = conjoin_balanced(ordered.iter().map(|i| &clauses[*i]), cap) {
+        clusters.push(all);
+    } else {
+        // Cluster consecutive clauses up to the size cap.
+        for &i in &ordered {
+            let b = &clauses[i];
+            if let Some(cb) = clusters.last_mut() {
+                if cb.size() < cap {
+                    if let Some(joined) = Bdd::binary_op_with_limit(
+                        cap.max(limit.min(cap * 4)),
+                        cb,
+                        b,
+                        op_function::and,
+                    ) {
+                        if joined.size() <= cap {
+                            *cb = joined;
+                            continue;
+                        }
+                    }
+                }
+            }
+            clusters.push(b.clone());
+        }
     }
     // Schedule: a primed variable is quantified after the last cluster mentioning it.
     let mut last = vec![usize::MAX; nv];
-    for (k, (_, s)) in clusters.iter().enumerate() {
-        for &v in s {
-            last[v] = k;
+    for (k, c) in clusters.iter().enumerate() {
+        for v in c.support_set() {
+            if primed[v.to_index()] {
+                last[v.to_index()] = k;
+            }
         }
     }
     let pre_quantify: Vec<bool> = (0..nv)
@@ -991,7 +1142,7 @@ fn partition(
     let clusters = clusters
         .into_iter()
         .enumerate()
-        .map(|(k, (bdd, _))| Cluster {
+        .map(|(k, bdd)| Cluster {
             bdd,
             quantify: (0..nv).map(|v| primed[v] && last[v] == k).collect(),
         })
@@ -1000,6 +1151,33 @@ fn partition(
         pre_quantify,
         clusters,
     })
+}
+
+/// The conjunction of `items` as a balanced tree (neighbours first), or `None` as soon as an
+/// intermediate result exceeds `cap` nodes.
+fn conjoin_balanced<'b>(items: impl Iterator<Item = &'b Bdd>, cap: usize) -> Option<Bdd> {
+    let mut level: Vec<Bdd> = items.cloned().collect();
+    if level.is_empty() {
+        return None;
+    }
+    while level.len() > 1 {
+        let mut next = Vec::with_capacity(level.len().div_ceil(2));
+        let mut it = level.into_iter();
+        while let Some(a) = it.next() {
+            match it.next() {
+                Some(b) => {
+                    let c = Bdd::binary_op_with_limit(cap, &a, &b, op_function::and)?;
+                    if c.size() > cap {
+                        return None;
+                    }
+                    next.push(c);
+                }
+                None => next.push(a),
+            }
+        }
+        level = next;
+    }
+    level.pop().filter(|b| b.size() <= cap)
 }
 
 #[cfg(test)]

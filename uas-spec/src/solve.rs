@@ -207,7 +207,7 @@ impl<'g, 'o> Solver<'g, 'o> {
         let sp = g.prime(s);
         let sys = g.sys_trans.and_exists(&sp, g.node_limit)?;
         self.note(&sys);
-        let bad = g.env_trans.and_exists(&sys.not(), g.node_limit)?;
+        let bad = g.env_trans.and_not_exists(&sys, g.node_limit)?;
         let r = bad.not();
         self.note(&r);
         Ok(r)
