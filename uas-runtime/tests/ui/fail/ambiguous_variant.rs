@@ -2,9 +2,10 @@ uas_runtime::gr1! {
     machine M {
         enum Light { Off, On }
         enum Pump { Off, Run }
+        // `l == Off` would take `Light` from `l`; an `ite` branch has no other operand.
         env { a: bool }
         sys { b: bool, l: Light, p: Pump }
-        guarantee { always a -> l == Off; }
+        guarantee { always l == ite(a, Off, On); }
     }
 }
 
