@@ -422,9 +422,16 @@ struct Binding {
 
 struct Define<'a> {
     ast: &'a ast::Define,
-    params: Vec<(String, Ty)>,
-    /// Each parameter's array dimensions, outermost first (empty: a single value).
-    param_dims: Vec<Vec<usize>>,
+    params: Vec<Param>,
+}
+
+/// A define's parameter: its name, its (element) type and, for an array parameter, its
+/// dimensions, outermost first (empty: a single value).
+#[derive(Clone)]
+struct Param {
+    name: String,
+    ty: Ty,
+    dims: Vec<usize>,
 }
 
 /// What a clause being checked may refer to.
@@ -480,6 +487,24 @@ struct Checker<'a> {
     /// one operand of `==`, `!=`, a comparison or `in` whose other operand has that type
     /// (`mot == SLEEP` with `mot: MotorMode`), as Spectra resolves its enum literals.
     enum_hint: Option<usize>,
+}
+
+/// The context and kind of an `init` clause in `assume` (or `guarantee`).
+fn init_kind(assume: bool) -> (Ctx, ClauseKind) {
+    if assume {
+        (Ctx::EnvInit, ClauseKind::EnvInit)
+    } else {
+        (Ctx::SysInit, ClauseKind::SysInit)
+    }
+}
+
+/// The context and kind of an `always` clause in `assume` (or `guarantee`).
+fn safety_kind(assume: bool) -> (Ctx, ClauseKind) {
+    if assume {
+        (Ctx::EnvSafety, ClauseKind::EnvSafety)
+    } else {
+        (Ctx::SysSafety, ClauseKind::SysSafety)
+    }
 }
 
 /// How deeply expressions may nest once defines are expanded and arguments substituted (the
@@ -789,7 +814,6 @@ fn check_machine(
             continue;
         }
         let mut params = Vec::new();
-        let mut param_dims = Vec::new();
         let mut ok = true;
         let mut seen = HashSet::new();
         for (p, t) in &d.params {
@@ -807,22 +831,17 @@ fn check_machine(
                 ck.resolve_type(t).map(|d| (d, Vec::new()))
             };
             match resolved {
-                Some((domain, dims)) => {
-                    params.push((p.name.clone(), ty_of_domain(&domain)));
-                    param_dims.push(dims);
-                }
+                Some((domain, dims)) => params.push(Param {
+                    name: p.name.clone(),
+                    ty: ty_of_domain(&domain),
+                    dims,
+                }),
                 None => ok = false,
             }
         }
         if ok {
-            ck.defines.insert(
-                d.name.name.clone(),
-                Define {
-                    ast: d,
-                    params,
-                    param_dims,
-                },
-            );
+            ck.defines
+                .insert(d.name.name.clone(), Define { ast: d, params });
         }
     }
 
@@ -875,9 +894,13 @@ fn check_machine(
     unused.sort_by_key(|d| (d.span.line, d.span.col));
     for d in unused {
         let params = ck.defines[&d.name.name].params.clone();
-        let dims = ck.defines[&d.name.name].param_dims.clone();
         let mut scope: Scope = HashMap::new();
-        for ((p, t), dims) in params.into_iter().zip(dims) {
+        for Param {
+            name: p,
+            ty: t,
+            dims,
+        } in params
+        {
             let expr = match t {
                 Ty::Bool => Expr::Bool(false),
                 _ => Expr::Int(0),
@@ -1067,19 +1090,11 @@ impl<'a> Checker<'a> {
             let label = base.map(|l| format!("{l}{suffix}"));
             match &c.body {
                 ClauseBody::Init(e) => {
-                    let (ctx, kind) = if assume {
-                        (Ctx::EnvInit, ClauseKind::EnvInit)
-                    } else {
-                        (Ctx::SysInit, ClauseKind::SysInit)
-                    };
+                    let (ctx, kind) = init_kind(assume);
                     self.simple_clause(c, e, ctx, kind, label, scope);
                 }
                 ClauseBody::Always(e) => {
-                    let (ctx, kind) = if assume {
-                        (Ctx::EnvSafety, ClauseKind::EnvSafety)
-                    } else {
-                        (Ctx::SysSafety, ClauseKind::SysSafety)
-                    };
+                    let (ctx, kind) = safety_kind(assume);
                     self.simple_clause(c, e, ctx, kind, label, scope);
                 }
                 ClauseBody::Invariant(e) => self.invariant(c, e, assume, label, scope),
@@ -1249,11 +1264,7 @@ impl<'a> Checker<'a> {
         label: Option<String>,
         scope: &Scope,
     ) {
-        let (ctx, kind) = if assume {
-            (Ctx::EnvSafety, ClauseKind::EnvSafety)
-        } else {
-            (Ctx::SysSafety, ClauseKind::SysSafety)
-        };
+        let (ctx, kind) = safety_kind(assume);
         self.ctx = ctx;
         let Some(step) = self.bool_expr(e, scope) else {
             return;
@@ -1279,11 +1290,7 @@ impl<'a> Checker<'a> {
             return;
         }
         // Checked again for step 0, where past operators read their initial memory.
-        let (ictx, ikind) = if assume {
-            (Ctx::EnvInit, ClauseKind::EnvInit)
-        } else {
-            (Ctx::SysInit, ClauseKind::SysInit)
-        };
+        let (ictx, ikind) = init_kind(assume);
         self.ctx = ictx;
         let first = self.bool_expr(e, scope);
         self.ctx = ctx;
@@ -2033,9 +2040,9 @@ impl<'a> Checker<'a> {
             );
             return None;
         }
-        let (d, params, dims) = {
+        let (d, params) = {
             let d = &self.defines[&id.name];
-            (d.ast, d.params.clone(), d.param_dims.clone())
+            (d.ast, d.params.clone())
         };
         if !called && d.has_parens {
             let msg = if params.is_empty() {
@@ -2063,11 +2070,12 @@ impl<'a> Checker<'a> {
         }
         let mut inner: Scope = HashMap::new();
         let mut ok = true;
-        for (((pname, pty), a), dims) in params.iter().zip(args).zip(&dims) {
-            if !dims.is_empty() {
-                ok &= self.bind_array_param(id, pname, *pty, dims, a, scope, &mut inner);
+        for (param, a) in params.iter().zip(args) {
+            if !param.dims.is_empty() {
+                ok &= self.bind_array_param(id, param, a, scope, &mut inner);
                 continue;
             }
+            let (pname, pty) = (&param.name, &param.ty);
             // Arguments are stored as written (their current-step value); a body under
             // `next` shifts each use of the parameter (`Checker::path`).
             match self.expr(a, false, scope) {

@@ -1053,6 +1053,12 @@ impl P {
     /// or the name of a type declared before (an enum or an `Int`/`boolean` alias).
     fn quant_domain(&mut self) -> PResult<QuantDomain> {
         let at = self.here();
+        let bools = || {
+            QuantDomain::Values(vec![
+                Expr::new(ExprKind::Bool(false), at),
+                Expr::new(ExprKind::Bool(true), at),
+            ])
+        };
         if self.eat_kw("Int") {
             self.expect_op("(")?;
             let lo = self.bound()?;
@@ -1062,10 +1068,7 @@ impl P {
             return Ok(QuantDomain::Range(Box::new(lo), Box::new(hi)));
         }
         if self.eat_kw("boolean") || self.eat_kw("bool") {
-            return Ok(QuantDomain::Values(vec![
-                Expr::new(ExprKind::Bool(false), at),
-                Expr::new(ExprKind::Bool(true), at),
-            ]));
+            return Ok(bools());
         }
         if self.is_op("{") {
             let vs = self.variants()?;
@@ -1076,36 +1079,25 @@ impl P {
             ));
         }
         let n = self.ident("a type (`Int(a..b)`, `boolean`, `{A, B}` or a type name)")?;
-        if let Some(vs) = self.enum_types.get(&n.name) {
+        let alias = self.aliases.get(&n.name);
+        // An enum, by its own name or through an alias (`type T = Color;`): `T::V` per value.
+        let enum_name = match alias {
+            Some(TypeExpr::Named(e)) => &e.name,
+            _ => &n.name,
+        };
+        if let Some(vs) = self.enum_types.get(enum_name) {
             return Ok(QuantDomain::Values(
                 vs.iter()
                     .map(|v| {
-                        let path = vec![Ident::new(n.name.clone(), at), v.clone()];
+                        let path = vec![Ident::new(enum_name.clone(), at), v.clone()];
                         Expr::new(ExprKind::Path(path), at)
                     })
                     .collect(),
             ));
         }
-        let alias = self.aliases.get(&n.name);
-        if let Some(TypeExpr::Named(e)) = alias {
-            if let Some(vs) = self.enum_types.get(&e.name) {
-                let e = e.name.clone();
-                return Ok(QuantDomain::Values(
-                    vs.iter()
-                        .map(|v| {
-                            let path = vec![Ident::new(e.clone(), at), v.clone()];
-                            Expr::new(ExprKind::Path(path), at)
-                        })
-                        .collect(),
-                ));
-            }
-        }
         match alias {
             Some(TypeExpr::Range(lo, hi, _)) => Ok(QuantDomain::Range(lo.clone(), hi.clone())),
-            Some(TypeExpr::Bool(_)) => Ok(QuantDomain::Values(vec![
-                Expr::new(ExprKind::Bool(false), at),
-                Expr::new(ExprKind::Bool(true), at),
-            ])),
+            Some(TypeExpr::Bool(_)) => Ok(bools()),
             _ => Err(Diagnostic::error(
                 n.span,
                 format!(

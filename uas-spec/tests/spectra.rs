@@ -1080,6 +1080,15 @@ fn quantifiers_over_types() {
            always forall i in 0..=2 { on[i] -> d != Color::RED };\n\
            infinitely_often d == Color::RED | d == Color::GREEN; } }",
     );
+    // Through an alias of the enum, the same clause.
+    let clause = |domain: &str| {
+        let text = format!(
+            "spec Q\ntype Color = {{RED, GREEN}};\ntype Hue = Color;\nenv Color c;\nsys Color d;\n\
+             gar G forall k in {domain}. (c = k -> d != k);\n"
+        );
+        spectra(&text).clauses.last().unwrap().expr.clone()
+    };
+    assert_eq!(clause("Hue"), clause("Color"));
 }
 
 /// `in` is Spectra's loosest operator (`TemporalInExpr`), with `not in` and integer ranges

@@ -20,7 +20,7 @@
 
 use super::{
     ast, core, is_constant, measure, ty_of_domain, Binding, Checker, ClauseKind, CmpOp, Ctx,
-    Domain, Expr, ExprKind, Ident, Scope, Span, Ty, TypeExpr, VarKind, MAX_EXPANSION_DEPTH,
+    Domain, Expr, ExprKind, Ident, Param, Scope, Span, Ty, TypeExpr, VarKind, MAX_EXPANSION_DEPTH,
 };
 use crate::ast::Quantifier;
 
@@ -358,12 +358,11 @@ impl Checker<'_> {
                     .first()
                     .map_or(0, |i| self.rank_in(i, local, depth + 1))
             }
-            ExprKind::Path(p) if p.len() == 1 && local(&p[0].name).is_some() => {
-                local(&p[0].name).unwrap_or(0)
-            }
             ExprKind::Path(p) if p.len() == 1 => {
                 let n = &p[0].name;
-                if let Some(a) = self.arrays.get(n) {
+                if let Some(rank) = local(n) {
+                    rank
+                } else if let Some(a) = self.arrays.get(n) {
                     a.dims.len()
                 } else if self.var_index.contains_key(n) {
                     0
@@ -381,12 +380,8 @@ impl Checker<'_> {
             }
             ExprKind::Call(f, _) => match self.defines.get(&f.name) {
                 Some(d) => {
-                    let local = |n: &str| {
-                        d.params
-                            .iter()
-                            .position(|(p, _)| p == n)
-                            .map(|i| d.param_dims[i].len())
-                    };
+                    let local =
+                        |n: &str| d.params.iter().find(|p| p.name == n).map(|p| p.dims.len());
                     self.rank_in(&d.ast.body, &local, depth + 1)
                 }
                 None => 0,
@@ -997,20 +992,17 @@ impl Checker<'_> {
         Some(junction(eq, parts))
     }
 
-    /// Binds an array parameter `pname` (of element type `ty` and shape `dims`) of define
-    /// `id` to its argument `a`, which must be an array of that shape; reports and returns
-    /// false otherwise.
-    #[allow(clippy::too_many_arguments)]
+    /// Binds the array parameter `param` of define `id` to its argument `a`, which must be an
+    /// array of the parameter's shape and element type; reports and returns false otherwise.
     pub(super) fn bind_array_param(
         &mut self,
         id: &Ident,
-        pname: &str,
-        ty: Ty,
-        dims: &[usize],
+        param: &Param,
         a: &ast::Expr,
         scope: &Scope,
         inner: &mut Scope,
     ) -> bool {
+        let (pname, ty, dims) = (&param.name, param.ty, &param.dims[..]);
         if self.array_rank(a, scope, 0) == 0 {
             let want = self.array_type_name(ty, dims);
             self.err(
@@ -1038,7 +1030,7 @@ impl Checker<'_> {
             return false;
         }
         inner.insert(
-            pname.to_string(),
+            pname.clone(),
             Binding {
                 expr: Expr::Bool(false),
                 ty,
