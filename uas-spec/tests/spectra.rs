@@ -1143,3 +1143,29 @@ fn parameterized_constraints() {
         "{e:?}"
     );
 }
+
+/// The errors of `in {..}` values and of an array parameter used under `next` twice.
+#[test]
+fn in_value_and_array_parameter_errors() {
+    let e = errors("spec N\nenv Int(0..5) x;\nsys boolean b;\ngar G b <-> (x in {3-1});\n");
+    assert!(
+        e.iter().any(
+            |m| m.starts_with("4:20: the range 3-1 of `in` must go up, by at most 4096 values")
+        ),
+        "{e:?}"
+    );
+    let e = errors("spec N\nenv Int(0..5) x;\nsys boolean b;\ngar G b <-> (x in {(1)});\n");
+    assert!(
+        e.iter().any(|m| m.starts_with(
+            "4:20: expected a value (a constant, an integer, `a-b`, `true` or `false`)"
+        )),
+        "{e:?}"
+    );
+    let e = errors(
+        "spec N\nenv boolean[2] a;\nsys boolean b;\npredicate p(boolean[2] v): next(v[0]);\ngar G b -> p(next(a));\n",
+    );
+    assert!(
+        e.iter().any(|m| m.contains("`next` cannot be nested")),
+        "{e:?}"
+    );
+}
