@@ -855,6 +855,20 @@ impl<'a> Parser<'a> {
         })
     }
 
+    /// `lo..=hi` (each bound a `sum`); `lo..hi` is an error asking for `..=`.
+    fn inclusive_range(&mut self) -> PResult<(Expr, Expr)> {
+        let lo = self.sum()?;
+        if self.is_op("..") {
+            return Err(Diagnostic::error(
+                self.here(),
+                "ranges are inclusive: write `lo..=hi`",
+            ));
+        }
+        self.expect_op("..=")?;
+        let hi = self.sum()?;
+        Ok((lo, hi))
+    }
+
     fn type_expr(&mut self) -> PResult<TypeExpr> {
         if let Some(Tok::Group(Delimiter::Bracket, inner, open, close)) = self.peek() {
             // `[T; N]`.
@@ -882,15 +896,7 @@ impl<'a> Parser<'a> {
                 return Ok(TypeExpr::Named(Ident::new(n.clone(), *sp)));
             }
         }
-        let lo = self.sum()?;
-        if self.is_op("..") {
-            return Err(Diagnostic::error(
-                self.here(),
-                "ranges are inclusive: write `lo..=hi`",
-            ));
-        }
-        self.expect_op("..=")?;
-        let hi = self.sum()?;
+        let (lo, hi) = self.inclusive_range()?;
         let span = lo.span.join(hi.span);
         Ok(TypeExpr::Range(Box::new(lo), Box::new(hi), span))
     }
@@ -1318,15 +1324,7 @@ impl<'a> Parser<'a> {
         let start = self.bump().unwrap().span();
         let var = self.ident("the quantified variable")?;
         self.bump(); // `in`
-        let lo = self.sum()?;
-        if self.is_op("..") {
-            return Err(Diagnostic::error(
-                self.here(),
-                "ranges are inclusive: write `lo..=hi`",
-            ));
-        }
-        self.expect_op("..=")?;
-        let hi = self.sum()?;
+        let (lo, hi) = self.inclusive_range()?;
         let (inner, _o, close) = self.group(
             Delimiter::Brace,
             &format!("`{{` with the body of `{}`", q.keyword()),
