@@ -1,5 +1,6 @@
-//! The guard: a monitor and an actuator on MAVLink links, in the path between ground
-//! station(s) and autopilot (guard mode) or beside them (observer mode).
+//! The guard: a [`Runner`] of the application's machines (one machine, or a monitor and an
+//! actuator) on MAVLink links, in the path between ground station(s) and autopilot (guard
+//! mode) or beside them (observer mode).
 //!
 //! **Guard mode.** Every frame from the autopilot goes on to every ground-station link at
 //! once. From the ground station, frames that are not commands go on at once; commands
@@ -51,7 +52,7 @@ use uas_mavlink::telemetry::{copter_mode, Telemetry, TelemetryEvent};
 use uas_mavlink::tlog::TlogWriter;
 
 use crate::route::{invalidates_mission, nofly_ahead, Ahead, MissionRoute, RouteItem};
-use crate::runner::{Bindings, Failsafe, FailsafeReason, Observation, Runner, Verdict};
+use crate::runner::{Failsafe, FailsafeReason, Machines, Observation, Runner, Verdict};
 use crate::trace::TraceWriter;
 use crate::zones::ZoneMap;
 
@@ -439,9 +440,9 @@ struct Pending {
 }
 
 /// A guard (or observer) ready to run.
-pub struct Guard<B: Bindings> {
+pub struct Guard<M: Machines> {
     config: GuardConfig,
-    runner: Runner<B>,
+    runner: Runner<M>,
     zones: ZoneMap,
     autopilot: Link,
     gcs: Vec<Link>,
@@ -484,7 +485,7 @@ pub struct Guard<B: Bindings> {
     frame_total: Duration,
 }
 
-impl<B: Bindings> fmt::Debug for Guard<B> {
+impl<M: Machines> fmt::Debug for Guard<M> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("Guard")
             .field("autopilot", &self.autopilot)
@@ -496,16 +497,16 @@ impl<B: Bindings> fmt::Debug for Guard<B> {
 
 const AUTOPILOT: usize = 0;
 
-impl<B: Bindings> Guard<B> {
+impl<M: Machines> Guard<M> {
     /// Opens the links: `autopilot` (index 0) and, in guard mode, the ground-station links
     /// (an observer must have none).
     pub fn new(
         config: GuardConfig,
-        runner: Runner<B>,
+        runner: Runner<M>,
         zones: ZoneMap,
         autopilot: &Endpoint,
         gcs: &[Endpoint],
-    ) -> Result<Guard<B>, GuardError> {
+    ) -> Result<Guard<M>, GuardError> {
         config.check()?;
         if config.observer && !gcs.is_empty() {
             return Err(GuardError::Config(
@@ -625,7 +626,7 @@ impl<B: Bindings> Guard<B> {
     }
 
     /// The runner.
-    pub fn runner(&self) -> &Runner<B> {
+    pub fn runner(&self) -> &Runner<M> {
         &self.runner
     }
 

@@ -1,22 +1,45 @@
-//! The runner: ticks a monitor and an actuator, wires the monitor's alarms into the
-//! actuator's inputs, and turns their outputs into actions, with failsafes.
+//! The runner: ticks the application's machines (one [`Controller`], or a monitor and an
+//! actuator with the monitor's alarms wired into the actuator's inputs) and turns their
+//! outputs into actions, with failsafes.
 //!
-//! What the machines' variables mean on a real vehicle is the application's part, a
-//! [`Bindings`]: it builds each machine's inputs from an [`Observation`] (telemetry, zones,
-//! the ground station's commands of this tick), reads the actuator's outputs as [`Actions`]
-//! (a flight mode to command, alarms to report, whether the countermeasure lock is on), and
-//! says which held commands go through ([`Verdict`]). The runner does the rest, the same for
-//! every pair of machines:
+//! What the machines' variables mean on a real vehicle is the application's part, its
+//! bindings: they build the inputs from an [`Observation`] (telemetry, zones, the ground
+//! station's commands of this tick), read the outputs as [`Actions`] (a flight mode to
+//! command, alarms to report, whether the countermeasure lock is on), and say which held
+//! commands go through ([`Verdict`]). Two shapes:
 //!
-//! * each tick: monitor first, then the actuator with the monitor's outputs;
-//! * **failsafes**: an assumption violation of either machine, a runtime error (a panic in
+//! * **one machine**: [`MachineBindings`] for one `gr1!` machine, run by
+//!   [`Runner::single`];
+//! * **a monitor and an actuator**: [`Bindings`], run by [`Runner::new`]: each tick the
+//!   monitor first, then the actuator with the monitor's outputs.
+//!
+//! Both are [`Machines`], the one thing a [`Runner`] (and so a
+//! [`Guard`](crate::guard::Guard)) steps; an application with another arrangement of machines
+//! (or machines built at run time, as `uas-spec run` does) implements [`Machines`] itself.
+//! The runner does the rest, the same for every shape:
+//!
+//! * **failsafes**: an assumption violation of a machine, a runtime error (a panic in
 //!   the bindings or a machine), or a lost link reported with [`Runner::trip`] latches a
 //!   [`Failsafe`]: the configured [`SafeAction`] (default RTL) is requested once, the
 //!   machines are no longer stepped, and the countermeasure lock stays on for the rest of
 //!   the run. Each is logged with `tracing` at `error` level. Nothing here panics.
-//! * the **lock**: while the actuator's countermeasure or a failsafe is active, commands that
-//!   change the mission, parameters, arming, or the mode (other than to RTL or LAND) are
-//!   dropped before the bindings are asked.
+//! * **alarms** are levels in [`Actions::alarms`] (listed in every tick they are up) and
+//!   edges in [`Tick::raised`] (the tick they rise in): the guard reports each rise once.
+//! * the **lock**: while the countermeasure ([`Actions::lock`]) or a failsafe is active,
+//!   commands that change the mission, parameters, arming, or the mode (other than to RTL or
+//!   LAND) are dropped before the bindings are asked ([`lock_verdict`]).
+//!
+//! The contracts of the bindings' methods:
+//!
+//! * `inputs` / `monitor_inputs` / `actuator_inputs` are called once per tick, in that order,
+//!   and must return the machines' inputs of this tick; they should be functions of the
+//!   observation (and the monitor's outputs); a panic trips the runtime-error failsafe;
+//! * `actions` is called once per tick after the machines stepped; the mode it returns is
+//!   held (commanded again while the vehicle is elsewhere) for as long as it is returned;
+//! * `verdict` is called once per command read in the *previous* tick (the system answers an
+//!   input in its next state), with this tick's outputs, and only for commands the lock lets
+//!   through; the default forwards every command;
+//! * `record` is the machines' columns of the trace file; the default records nothing.
 
 use std::fmt;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -147,14 +170,19 @@ pub trait Bindings {
     /// Whether a held command goes through, given the actuator's outputs of the tick *after*
     /// the one that read it (a GR(1) system answers an input in its next state: `takeoff ->
     /// next(armed)`), only asked for commands the lock lets through.
+    /// The default forwards every command (the lock still applies).
     fn verdict(
         &mut self,
         command: &Command,
         actuator: &<Self::Actuator as Controller>::Outputs,
-    ) -> Verdict;
+    ) -> Verdict {
+        let _ = (command, actuator);
+        Verdict::Forward
+    }
 
     /// The machines' inputs and outputs of a tick as JSON, for the trace file (build it with
-    /// the re-exported `uas_guard::serde_json::json!`; `Value::Null` leaves them out).
+    /// the re-exported `uas_guard::serde_json::json!`; `Value::Null`, the default, leaves them
+    /// out).
     fn record(
         &self,
         monitor: (
@@ -165,7 +193,192 @@ pub trait Bindings {
             &<Self::Actuator as Controller>::Inputs,
             &<Self::Actuator as Controller>::Outputs,
         ),
-    ) -> Value;
+    ) -> Value {
+        let _ = (monitor, actuator);
+        Value::Null
+    }
+}
+
+/// The meaning of one machine on a vehicle: the application's part of a run of a single
+/// [`Controller`] ([`Runner::single`]). The machine reads its inputs from the observation and
+/// its outputs are the actions: an alarm output, a mode to hold, the lock.
+pub trait MachineBindings {
+    /// The machine.
+    type Machine: Controller;
+
+    /// The machine's inputs in this tick.
+    fn inputs(&mut self, obs: &Observation<'_>) -> <Self::Machine as Controller>::Inputs;
+
+    /// The actions the outputs of this tick ask for: the mode to hold, the alarms that are up
+    /// (levels: every tick they are up; the runner reports the rising edges), the lock.
+    fn actions(
+        &mut self,
+        obs: &Observation<'_>,
+        outputs: &<Self::Machine as Controller>::Outputs,
+    ) -> Actions;
+
+    /// Whether a held command goes through, given the outputs of the tick *after* the one
+    /// that read it, only asked for commands the lock lets through. The default forwards
+    /// every command.
+    fn verdict(
+        &mut self,
+        command: &Command,
+        outputs: &<Self::Machine as Controller>::Outputs,
+    ) -> Verdict {
+        let _ = (command, outputs);
+        Verdict::Forward
+    }
+
+    /// The machine's inputs and outputs of a tick as JSON, for the trace file (build it with
+    /// the re-exported `uas_guard::serde_json::json!`; `Value::Null`, the default, leaves them
+    /// out).
+    fn record(
+        &self,
+        inputs: &<Self::Machine as Controller>::Inputs,
+        outputs: &<Self::Machine as Controller>::Outputs,
+    ) -> Value {
+        let _ = (inputs, outputs);
+        Value::Null
+    }
+}
+
+/// What one step of the machines produced.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Stepped {
+    /// What the outputs ask for.
+    pub actions: Actions,
+    /// The machines' inputs and outputs for the trace file (`Value::Null`: nothing).
+    pub record: Value,
+}
+
+/// What a [`Runner`] steps each tick: a [`Single`] machine, a monitor and actuator [`Pair`],
+/// or an application's own arrangement. The runner calls [`Machines::step`] once per tick
+/// until a failsafe, then [`Machines::verdict`] for each command of the previous tick that
+/// the lock lets through; it catches panics of both (the runtime-error failsafe).
+pub trait Machines {
+    /// The machines' names, for logs (`Runner`'s `Debug`).
+    fn names(&self) -> Vec<String>;
+
+    /// Builds the inputs from the observation, steps every machine and reads the actions.
+    /// An input that breaks a machine's assumption is an `Err` (the runner trips the
+    /// failsafe with it); the outputs are kept for [`Machines::verdict`].
+    fn step(&mut self, obs: &Observation<'_>) -> Result<Stepped, FailsafeReason>;
+
+    /// Whether a held command goes through, by the outputs of the last step.
+    fn verdict(&mut self, command: &Command) -> Verdict;
+}
+
+/// One machine under its [`MachineBindings`]: the [`Machines`] of [`Runner::single`].
+pub struct Single<B: MachineBindings> {
+    machine: B::Machine,
+    bindings: B,
+    outputs: Option<<B::Machine as Controller>::Outputs>,
+}
+
+impl<B: MachineBindings> Single<B> {
+    /// A fresh machine and its bindings.
+    pub fn new(machine: B::Machine, bindings: B) -> Self {
+        Single {
+            machine,
+            bindings,
+            outputs: None,
+        }
+    }
+
+    /// The machine.
+    pub fn machine(&self) -> &B::Machine {
+        &self.machine
+    }
+
+    /// The bindings.
+    pub fn bindings(&self) -> &B {
+        &self.bindings
+    }
+}
+
+impl<B: MachineBindings> Machines for Single<B> {
+    fn names(&self) -> Vec<String> {
+        vec![<B::Machine as Controller>::NAME.to_string()]
+    }
+
+    fn step(&mut self, obs: &Observation<'_>) -> Result<Stepped, FailsafeReason> {
+        let i = self.bindings.inputs(obs);
+        let o = self.machine.step(&i)?;
+        let record = self.bindings.record(&i, &o);
+        let actions = self.bindings.actions(obs, &o);
+        self.outputs = Some(o);
+        Ok(Stepped { actions, record })
+    }
+
+    fn verdict(&mut self, command: &Command) -> Verdict {
+        match &self.outputs {
+            Some(o) => self.bindings.verdict(command, o),
+            None => Verdict::Drop("the machine has not stepped".into()),
+        }
+    }
+}
+
+/// A monitor and an actuator under their [`Bindings`]: the [`Machines`] of [`Runner::new`].
+/// Each step runs the monitor first, then the actuator with the monitor's outputs.
+pub struct Pair<B: Bindings> {
+    monitor: B::Monitor,
+    actuator: B::Actuator,
+    bindings: B,
+    actuator_outputs: Option<<B::Actuator as Controller>::Outputs>,
+}
+
+impl<B: Bindings> Pair<B> {
+    /// Two fresh machines and their bindings.
+    pub fn new(monitor: B::Monitor, actuator: B::Actuator, bindings: B) -> Self {
+        Pair {
+            monitor,
+            actuator,
+            bindings,
+            actuator_outputs: None,
+        }
+    }
+
+    /// The monitor.
+    pub fn monitor(&self) -> &B::Monitor {
+        &self.monitor
+    }
+
+    /// The actuator.
+    pub fn actuator(&self) -> &B::Actuator {
+        &self.actuator
+    }
+
+    /// The bindings.
+    pub fn bindings(&self) -> &B {
+        &self.bindings
+    }
+}
+
+impl<B: Bindings> Machines for Pair<B> {
+    fn names(&self) -> Vec<String> {
+        vec![
+            <B::Monitor as Controller>::NAME.to_string(),
+            <B::Actuator as Controller>::NAME.to_string(),
+        ]
+    }
+
+    fn step(&mut self, obs: &Observation<'_>) -> Result<Stepped, FailsafeReason> {
+        let mi = self.bindings.monitor_inputs(obs);
+        let mo = self.monitor.step(&mi)?;
+        let ai = self.bindings.actuator_inputs(obs, &mo);
+        let ao = self.actuator.step(&ai)?;
+        let record = self.bindings.record((&mi, &mo), (&ai, &ao));
+        let actions = self.bindings.actions(obs, &mo, &ao);
+        self.actuator_outputs = Some(ao);
+        Ok(Stepped { actions, record })
+    }
+
+    fn verdict(&mut self, command: &Command) -> Verdict {
+        match &self.actuator_outputs {
+            Some(o) => self.bindings.verdict(command, o),
+            None => Verdict::Drop("the machines have not stepped".into()),
+        }
+    }
 }
 
 /// The safe action of a failsafe: a flight mode.
@@ -270,7 +483,7 @@ pub struct Failsafe {
 /// The result of one tick.
 #[derive(Clone, Debug, Serialize)]
 pub struct Tick {
-    /// The machines' inputs and outputs (from [`Bindings::record`]), `null` when they were
+    /// The machines' inputs and outputs (from the bindings' `record`), `null` when they were
     /// not stepped.
     pub machines: Value,
     /// What the outputs ask for (after a failsafe: its safe mode and the lock).
@@ -284,11 +497,11 @@ pub struct Tick {
     pub raised: Vec<String>,
 }
 
-/// A monitor and an actuator, stepped together.
-pub struct Runner<B: Bindings> {
-    monitor: B::Monitor,
-    actuator: B::Actuator,
-    bindings: B,
+/// The application's [`Machines`], stepped at each tick, with failsafes, alarm edges and the
+/// countermeasure lock. Built by [`Runner::single`] (one machine), [`Runner::new`] (a monitor
+/// and an actuator) or [`Runner::with_machines`].
+pub struct Runner<M: Machines> {
+    machines: M,
     safe_action: SafeAction,
     failsafe: Option<Failsafe>,
     ticks: u64,
@@ -297,11 +510,10 @@ pub struct Runner<B: Bindings> {
     alarms_up: Vec<String>,
 }
 
-impl<B: Bindings> fmt::Debug for Runner<B> {
+impl<M: Machines> fmt::Debug for Runner<M> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("Runner")
-            .field("monitor", &<B::Monitor as Controller>::NAME)
-            .field("actuator", &<B::Actuator as Controller>::NAME)
+            .field("machines", &self.machines.names())
             .field("failsafe", &self.failsafe)
             .field("ticks", &self.ticks)
             .finish()
@@ -318,18 +530,56 @@ fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {
     }
 }
 
-impl<B: Bindings> Runner<B> {
-    /// A runner of two fresh machines; failsafes take `safe_action`.
+impl<B: Bindings> Runner<Pair<B>> {
+    /// A runner of a fresh monitor and actuator under `bindings`; failsafes take
+    /// `safe_action`.
     pub fn new(
         monitor: B::Monitor,
         actuator: B::Actuator,
         bindings: B,
         safe_action: SafeAction,
     ) -> Self {
+        Runner::with_machines(Pair::new(monitor, actuator, bindings), safe_action)
+    }
+
+    /// The bindings.
+    pub fn bindings(&self) -> &B {
+        self.machines.bindings()
+    }
+
+    /// The monitor.
+    pub fn monitor(&self) -> &B::Monitor {
+        self.machines.monitor()
+    }
+
+    /// The actuator.
+    pub fn actuator(&self) -> &B::Actuator {
+        self.machines.actuator()
+    }
+}
+
+impl<B: MachineBindings> Runner<Single<B>> {
+    /// A runner of one fresh machine under `bindings`; failsafes take `safe_action`.
+    pub fn single(machine: B::Machine, bindings: B, safe_action: SafeAction) -> Self {
+        Runner::with_machines(Single::new(machine, bindings), safe_action)
+    }
+
+    /// The bindings.
+    pub fn bindings(&self) -> &B {
+        self.machines.bindings()
+    }
+
+    /// The machine.
+    pub fn machine(&self) -> &B::Machine {
+        self.machines.machine()
+    }
+}
+
+impl<M: Machines> Runner<M> {
+    /// A runner of any [`Machines`]; failsafes take `safe_action`.
+    pub fn with_machines(machines: M, safe_action: SafeAction) -> Self {
         Runner {
-            monitor,
-            actuator,
-            bindings,
+            machines,
             safe_action,
             failsafe: None,
             ticks: 0,
@@ -338,24 +588,14 @@ impl<B: Bindings> Runner<B> {
         }
     }
 
+    /// The machines.
+    pub fn machines(&self) -> &M {
+        &self.machines
+    }
+
     /// The latched failsafe, if one tripped.
     pub fn failsafe(&self) -> Option<&Failsafe> {
         self.failsafe.as_ref()
-    }
-
-    /// The bindings.
-    pub fn bindings(&self) -> &B {
-        &self.bindings
-    }
-
-    /// The monitor.
-    pub fn monitor(&self) -> &B::Monitor {
-        &self.monitor
-    }
-
-    /// The actuator.
-    pub fn actuator(&self) -> &B::Actuator {
-        &self.actuator
     }
 
     /// Trips the failsafe from outside (the guard does for a lost link). Only the first
@@ -408,7 +648,8 @@ impl<B: Bindings> Runner<B> {
         &self.judging
     }
 
-    /// One tick: step the monitor, then the actuator, and read the actions and verdicts. After
+    /// One tick: step the machines (a pair: the monitor, then the actuator), read the actions
+    /// and the verdicts on the previous tick's commands, and find the alarms that rose. After
     /// a failsafe, the machines stay where they were and the tick asks for the safe mode.
     pub fn tick(&mut self, obs: &Observation<'_>) -> Tick {
         self.ticks += 1;
@@ -416,18 +657,16 @@ impl<B: Bindings> Runner<B> {
             return self.locked_tick(obs, None);
         }
         let result = catch_unwind(AssertUnwindSafe(|| -> Result<_, FailsafeReason> {
-            let mi = self.bindings.monitor_inputs(obs);
-            let mo = self.monitor.step(&mi)?;
-            let ai = self.bindings.actuator_inputs(obs, &mo);
-            let ao = self.actuator.step(&ai)?;
-            let machines = self.bindings.record((&mi, &mo), (&ai, &ao));
-            let actions = self.bindings.actions(obs, &mo, &ao);
+            let Stepped {
+                actions,
+                record: machines,
+            } = self.machines.step(obs)?;
             let verdicts = self
                 .judging
                 .iter()
                 .map(|c| match lock_verdict(c) {
                     Some(v) if actions.lock => v,
-                    _ => self.bindings.verdict(c, &ao),
+                    _ => self.machines.verdict(c),
                 })
                 .collect();
             Ok(Tick {

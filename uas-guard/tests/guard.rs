@@ -21,7 +21,7 @@ use std::time::{Duration, Instant};
 use client::Client;
 use example1::Example1;
 use uas_guard::guard::{Guard, GuardConfig, GuardReport};
-use uas_guard::runner::{FailsafeReason, SafeAction};
+use uas_guard::runner::{FailsafeReason, Pair, SafeAction};
 use uas_mavlink::command::Command as GcsCommand;
 use uas_mavlink::frame::{encode, MavHeader, MavMessage};
 use uas_mavlink::link::Endpoint;
@@ -60,7 +60,7 @@ fn options(observer: bool) -> scenario::Options {
 
 /// Runs a guard in a thread; returns its stop flag and join handle.
 fn spawn_guard(
-    guard: Guard<Example1>,
+    guard: Guard<Pair<Example1>>,
     limit: Duration,
 ) -> (Arc<AtomicBool>, thread::JoinHandle<GuardReport>) {
     let stop = Arc::new(AtomicBool::new(false));

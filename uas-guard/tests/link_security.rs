@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 
 use example1::Example1;
 use uas_guard::guard::{Admission, Guard, GuardConfig, GuardReport};
-use uas_guard::runner::SafeAction;
+use uas_guard::runner::{Pair, SafeAction};
 use uas_mavlink::frame::{encode, Framer, LinkStats, MavHeader, MavMessage};
 use uas_mavlink::link::{Endpoint, Link, LinkEvent, LinkOptions};
 use uas_mavlink::mavlink::dialects::ardupilotmega::{
@@ -171,7 +171,7 @@ impl FakeAutopilot {
 }
 
 fn spawn_guard(
-    guard: Guard<Example1>,
+    guard: Guard<Pair<Example1>>,
     limit: Duration,
 ) -> (Arc<AtomicBool>, thread::JoinHandle<GuardReport>) {
     let stop = Arc::new(AtomicBool::new(false));
@@ -179,7 +179,7 @@ fn spawn_guard(
     (stop, thread::spawn(move || guard.run(&s, Some(limit))))
 }
 
-fn connect(guard: &Guard<Example1>) -> TcpStream {
+fn connect(guard: &Guard<Pair<Example1>>) -> TcpStream {
     let s = TcpStream::connect(guard.gcs_addr(0).unwrap()).unwrap();
     s.set_read_timeout(Some(Duration::from_millis(50))).unwrap();
     s

@@ -1,18 +1,20 @@
-//! The runner without links: wiring, a safety-assumption violation, a panic in the bindings,
-//! the countermeasure lock and the one-tick delay of verdicts; and the framer on hostile bytes.
+//! The runner without links: one machine and a monitor + actuator pair, wiring, alarm edges, a
+//! safety-assumption violation, a panic in the bindings, the countermeasure lock and the
+//! one-tick delay of verdicts; and the framer on hostile bytes.
 
 use std::time::Duration;
 
 use serde_json::{json, Value};
 use uas_guard::runner::{
-    Actions, Bindings, FailsafeReason, ModeRequest, Observation, Runner, SafeAction, Verdict,
+    Actions, Bindings, FailsafeReason, MachineBindings, ModeRequest, Observation, Pair, Runner,
+    SafeAction, Verdict,
 };
 use uas_guard::zones::ZoneMap;
 use uas_mavlink::command::Command;
 use uas_mavlink::frame::{encode, Framer, LinkStats, MavHeader, MavMessage};
 use uas_mavlink::geo::LocalFrame;
 use uas_mavlink::mavlink::dialects::ardupilotmega::{MavCmd, COMMAND_LONG_DATA, HEARTBEAT_DATA};
-use uas_mavlink::telemetry::{copter_mode, Telemetry};
+use uas_mavlink::telemetry::{copter_mode, Battery, Telemetry};
 
 uas_runtime::gr1! {
     /// Raises `alarm` when `fault` comes; the environment promises no two faults in a row.
@@ -102,7 +104,7 @@ fn zones() -> ZoneMap {
     }
 }
 
-fn tick(r: &mut Runner<B>, t: u64, commands: &[Command]) -> uas_guard::runner::Tick {
+fn tick(r: &mut Runner<Pair<B>>, t: u64, commands: &[Command]) -> uas_guard::runner::Tick {
     let tel = Telemetry::new(1);
     let z = zones();
     let obs = Observation {
@@ -233,6 +235,230 @@ fn a_panic_in_the_bindings_is_a_runtime_error_failsafe() {
         other => panic!("{other:?}"),
     }
     assert_eq!(t.actions.mode.unwrap().mode, copter_mode::RTL);
+}
+
+uas_runtime::gr1! {
+    /// One machine: returns home for good once the battery is low (the battery does not
+    /// recover), raises `alarm` while the ground station clears the mission.
+    machine Fence {
+        env { low: bool, cleared: bool }
+        sys { rtl: bool, alarm: bool }
+        assume { charged: init !low; steady: always low -> next(low); }
+        guarantee {
+            init !rtl & !alarm;
+            always next(rtl) <-> rtl | next(low);
+            always next(alarm) <-> next(cleared);
+        }
+    }
+}
+
+/// The single machine's bindings: `low` from the battery signal, `cleared` from the commands;
+/// take-off commands go through only while the mission is not being cleared.
+#[derive(Default)]
+struct FenceBindings {
+    stepped: u32,
+}
+
+impl MachineBindings for FenceBindings {
+    type Machine = Fence;
+    fn inputs(&mut self, obs: &Observation<'_>) -> fence::Inputs {
+        self.stepped += 1;
+        fence::Inputs {
+            low: uas_guard::signals::battery_low(obs),
+            cleared: obs.commands.contains(&Command::MissionClear),
+        }
+    }
+    fn actions(&mut self, _: &Observation<'_>, o: &fence::Outputs) -> Actions {
+        Actions {
+            mode: o.rtl.then(|| ModeRequest {
+                mode: copter_mode::RTL,
+                reason: "battery low".into(),
+            }),
+            alarms: if o.alarm {
+                vec!["mission cleared".into()]
+            } else {
+                vec![]
+            },
+            lock: o.rtl,
+        }
+    }
+    fn verdict(&mut self, c: &Command, o: &fence::Outputs) -> Verdict {
+        match c {
+            Command::Takeoff { .. } if o.alarm => Verdict::Drop("mission being cleared".into()),
+            _ => Verdict::Forward,
+        }
+    }
+    fn record(&self, i: &fence::Inputs, o: &fence::Outputs) -> Value {
+        json!({"low": i.low, "cleared": i.cleared, "rtl": o.rtl, "alarm": o.alarm})
+    }
+}
+
+/// Bindings that leave `verdict` and `record` to their defaults.
+struct Minimal;
+
+impl MachineBindings for Minimal {
+    type Machine = Fence;
+    fn inputs(&mut self, obs: &Observation<'_>) -> fence::Inputs {
+        fence::Inputs {
+            low: uas_guard::signals::battery_low(obs),
+            cleared: false,
+        }
+    }
+    fn actions(&mut self, _: &Observation<'_>, o: &fence::Outputs) -> Actions {
+        Actions {
+            lock: o.rtl,
+            ..Actions::default()
+        }
+    }
+}
+
+/// A tick of any runner with the battery at `pct` percent.
+fn tick_battery<M: uas_guard::runner::Machines>(
+    r: &mut Runner<M>,
+    t: u64,
+    pct: u8,
+    commands: &[Command],
+) -> uas_guard::runner::Tick {
+    let mut tel = Telemetry::new(1);
+    tel.battery = Some(Battery {
+        voltage_v: 12.0,
+        current_a: None,
+        remaining_pct: Some(pct),
+    });
+    let z = zones();
+    let obs = Observation {
+        tick: t,
+        elapsed: Duration::from_millis(100 * t),
+        telemetry: &tel,
+        zones: &z,
+        commands,
+        events: &[],
+        in_path: true,
+        drops: Default::default(),
+        route: None,
+        now: None,
+    };
+    r.tick(&obs)
+}
+
+#[test]
+fn one_machine_turns_inputs_into_actions_and_verdicts() {
+    let mut r = Runner::single(Fence::new(), FenceBindings::default(), SafeAction::Land);
+    assert!(format!("{r:?}").contains("Fence"));
+    let t0 = tick_battery(&mut r, 0, 80, &[]);
+    assert_eq!(
+        t0.machines,
+        json!({"low": false, "cleared": false, "rtl": false, "alarm": false})
+    );
+    assert_eq!(t0.actions, Actions::default());
+    // A take-off read in tick 1 is judged in tick 2 by tick 2's outputs: the mission is being
+    // cleared then (`alarm`), so it is dropped; the one read in tick 2 goes through in tick 3.
+    let takeoff = Command::Takeoff { alt_m: 10.0 };
+    tick_battery(&mut r, 1, 80, std::slice::from_ref(&takeoff));
+    let t2 = tick_battery(&mut r, 2, 80, &[Command::MissionClear, takeoff.clone()]);
+    assert_eq!(
+        t2.verdicts,
+        vec![Verdict::Drop("mission being cleared".into())]
+    );
+    assert_eq!(t2.raised, ["mission cleared"]);
+    let t3 = tick_battery(&mut r, 3, 80, &[]);
+    assert_eq!(t3.verdicts, vec![Verdict::Forward, Verdict::Forward]);
+    assert!(t3.actions.alarms.is_empty() && !t3.actions.lock);
+    // The battery falls below 20 %: RTL and the lock in the same tick (next(rtl) <->
+    // next(low)), held from then on.
+    let t4 = tick_battery(&mut r, 4, 15, &[Command::SetMode(copter_mode::AUTO)]);
+    assert_eq!(t4.machines["rtl"], true);
+    let mode = t4.actions.mode.as_ref().expect("a mode");
+    assert_eq!(
+        (mode.mode, mode.reason.as_str()),
+        (copter_mode::RTL, "battery low")
+    );
+    assert!(t4.actions.lock);
+    // AUTO, judged under the lock, is dropped by the lock; LAND goes through.
+    let t5 = tick_battery(&mut r, 5, 15, &[Command::SetMode(copter_mode::LAND)]);
+    assert!(matches!(&t5.verdicts[..], [Verdict::Drop(why)] if why.contains("countermeasure")));
+    let t6 = tick_battery(&mut r, 6, 15, &[]);
+    assert_eq!(t6.verdicts, vec![Verdict::Forward]);
+    assert_eq!(
+        t6.actions.mode.map(|m| m.mode),
+        Some(copter_mode::RTL),
+        "held"
+    );
+    assert!(r.failsafe().is_none());
+    assert_eq!(r.bindings().stepped, 7);
+    assert_eq!(r.machine().outputs().map(|o| o.rtl), Some(true));
+}
+
+#[test]
+fn one_machine_alarms_are_levels_reported_as_edges() {
+    let mut r = Runner::single(Fence::new(), FenceBindings::default(), SafeAction::Rtl);
+    let clear = [Command::MissionClear];
+    let mut raised = Vec::new();
+    let mut up = Vec::new();
+    for (t, cmds) in [&[][..], &clear, &clear, &clear, &[], &clear, &[]]
+        .into_iter()
+        .enumerate()
+    {
+        let k = tick_battery(&mut r, t as u64, 90, cmds);
+        raised.push(k.raised.len());
+        up.push(k.actions.alarms.len());
+        if !k.raised.is_empty() {
+            assert_eq!(k.raised, ["mission cleared"]);
+        }
+    }
+    assert_eq!(up, [0, 1, 1, 1, 0, 1, 0], "the level, every tick it is up");
+    assert_eq!(raised, [0, 1, 0, 0, 0, 1, 0], "one edge per rise");
+}
+
+#[test]
+fn one_machine_trips_the_failsafe_on_a_broken_assumption() {
+    let mut r = Runner::single(Fence::new(), FenceBindings::default(), SafeAction::Land);
+    tick_battery(&mut r, 0, 80, &[]);
+    tick_battery(&mut r, 1, 10, &[Command::Takeoff { alt_m: 5.0 }]);
+    // The battery "recovers": `steady` says it does not; the environment is not the one the
+    // machine was made for.
+    let t = tick_battery(&mut r, 2, 90, &[]);
+    let f = t.tripped.expect("tripped");
+    assert_eq!(
+        f.reason,
+        FailsafeReason::Assumption {
+            machine: "Fence".into(),
+            assumption: "steady".into(),
+            initial: false
+        }
+    );
+    assert_eq!((f.action, f.tick), (SafeAction::Land, 2));
+    assert_eq!(t.actions.mode.unwrap().mode, copter_mode::LAND);
+    assert!(t.actions.lock && t.machines.is_null() && t.raised.is_empty());
+    // The take-off of tick 1 is judged by the lock.
+    assert!(matches!(&t.verdicts[..], [Verdict::Drop(_)]));
+    // Latched: the machine is not stepped again.
+    let before = r.bindings().stepped;
+    let t = tick_battery(&mut r, 3, 90, &[Command::MissionClear]);
+    assert!(t.tripped.is_none() && t.actions.lock);
+    assert_eq!(r.bindings().stepped, before);
+    assert!(r.failsafe().is_some());
+}
+
+#[test]
+fn one_machine_with_default_verdict_and_record_and_an_initial_violation() {
+    let mut r = Runner::single(Fence::new(), Minimal, SafeAction::Rtl);
+    tick_battery(&mut r, 0, 80, &[]);
+    tick_battery(&mut r, 1, 80, &[Command::MissionClear, Command::Arm]);
+    let t = tick_battery(&mut r, 2, 80, &[]);
+    assert!(t.machines.is_null(), "the default record");
+    assert_eq!(t.verdicts, vec![Verdict::Forward, Verdict::Forward]);
+    // A battery already low at the start breaks `init !low`.
+    let mut r = Runner::single(Fence::new(), Minimal, SafeAction::Rtl);
+    let t = tick_battery(&mut r, 0, 5, &[]);
+    assert_eq!(
+        t.tripped.map(|f| f.reason),
+        Some(FailsafeReason::Assumption {
+            machine: "Fence".into(),
+            assumption: "charged".into(),
+            initial: true
+        })
+    );
 }
 
 fn hb() -> MavMessage {

@@ -51,7 +51,9 @@ pub struct Example1;
 
 impl Example1 {
     /// A fresh runner for Example 1 with the given failsafe.
-    pub fn runner(safe: uas_guard::runner::SafeAction) -> uas_guard::runner::Runner<Example1> {
+    pub fn runner(
+        safe: uas_guard::runner::SafeAction,
+    ) -> uas_guard::runner::Runner<uas_guard::runner::Pair<Example1>> {
         uas_guard::runner::Runner::new(SecurePatrolMonitor::new(), Actuator::new(), Example1, safe)
     }
 }
