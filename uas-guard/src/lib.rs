@@ -16,7 +16,9 @@
 //!   ArduCopter);
 //! * [`trace`]: JSON-lines trace files, one line per tick;
 //! * `replay` (feature `replay`): offline forensics, a telemetry log replayed through a monitor
-//!   synthesized at run time by the `uas-spec` engine.
+//!   synthesized at run time by the `uas-spec` engine;
+//! * `synthesized` (feature `run`): a spec file's machines synthesized at start-up and bound by
+//!   name to signals and countermeasures, the runner's `Machines` without Rust (`uas-spec run`).
 //!
 //! MAVLink itself (framing, links, signing, telemetry, commands, tlog files) is the
 //! `uas-mavlink` crate. The guide is `docs/runtime.md` of the uas-spec repository.
@@ -179,6 +181,8 @@ pub mod replay;
 pub mod route;
 pub mod runner;
 pub mod signals;
+#[cfg(feature = "run")]
+pub mod synthesized;
 pub mod trace;
 pub mod zones;
 
