@@ -1,7 +1,8 @@
 //! `uas-spec`, the command-line tool of the uas-spec toolkit (crate `uas-spec-cli`): check,
 //! explain, synthesize, export and benchmark GR(1) specifications (`.gr1`, `structuredslugs`,
-//! Spectra) with the `uas-spec` engine, and replay a telemetry log through a monitor
-//! (offline forensics, `uas_guard::replay`).
+//! Spectra) with the `uas-spec` engine, replay a telemetry log through a monitor (offline
+//! forensics, `uas_guard::replay`), and run a spec on a vehicle (`uas_guard::synthesized` on
+//! the guard).
 //!
 //! ```sh
 //! cargo build --release -p uas-spec-cli        # target/release/uas-spec
@@ -13,6 +14,7 @@
 //! uas-spec generate genbuf 8 --to slugs
 //! uas-spec bench --family genbuf --sizes 8,16,32 --strategy
 //! uas-spec replay flight.tlog --monitor examples/specs/example1_monitor.gr1 --zones examples/secure_patrol.toml
+//! uas-spec run low_battery.gr1 --connect tcpout:127.0.0.1:5760 --bind low=battery_low --act rtl=rtl
 //! ```
 //!
 //! Exit codes: 0 realizable (or success), 1 unrealizable (for `replay`: alarms), 2 bad input
@@ -36,6 +38,7 @@ use uas_spec::strategy::{Explicit, Symbolic};
 
 mod output;
 mod replay;
+mod run;
 
 use output::emit;
 
@@ -151,6 +154,17 @@ enum Cmd {
     Replay {
         /// The arguments: `FLIGHT.tlog --monitor SPEC [--bind VAR=SIGNAL]..
         /// [--zones FILE] [--hz N] [--svg OUT] [--json] [--signals]`.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true, num_args = 0..)]
+        args: Vec<std::ffi::OsString>,
+    },
+    /// Run a spec on a vehicle: synthesized at start-up, inputs bound to signals, outputs to
+    /// countermeasures, as a guard or an observer on MAVLink.
+    ///
+    /// `uas-spec run --help` shows the options (docs/runtime.md).
+    #[command(disable_help_flag = true)]
+    Run {
+        /// The arguments: `SPEC --connect CONN [--gcs CONN | --observer] [--bind VAR=SIGNAL]..
+        /// [--act OUT=COUNTERMEASURE].. [--duration S] [--until disarmed] [--trace FILE]`.
         #[arg(trailing_var_arg = true, allow_hyphen_values = true, num_args = 0..)]
         args: Vec<std::ffi::OsString>,
     },
@@ -365,6 +379,7 @@ fn real_main() -> u8 {
         Cmd::Export { common, to, output } => cmd_export(&common, &to, output),
         Cmd::Bench(b) => cmd_bench(&b),
         Cmd::Replay { args } => cmd_replay(args),
+        Cmd::Run { args } => run::run(args, &CANCEL).map_err(|replay::Failure(msg)| Failure(msg)),
         Cmd::Generate { family, n, to } => {
             say_raw!("{}", generate(&family, n, &to));
             Ok(0)
