@@ -1158,3 +1158,105 @@ mod tests {
         assert_eq!(mode_named("Nowhere"), None);
     }
 }
+
+#[cfg(test)]
+mod pair_tests {
+    use super::*;
+    use crate::zones::ZoneMap;
+    use uas_mavlink::geo::LocalFrame;
+    use uas_mavlink::telemetry::{Battery, Telemetry};
+
+    fn step(run: &mut SpecRun, pct: u8, commands: &[Command]) -> Result<Stepped, FailsafeReason> {
+        let mut t = Telemetry::new(1);
+        t.battery = Some(Battery {
+            voltage_v: 12.0,
+            current_a: None,
+            remaining_pct: Some(pct),
+        });
+        let z = ZoneMap {
+            home: LocalFrame { lat: 0.0, lon: 0.0 },
+            zones: vec![],
+        };
+        let obs = Observation {
+            tick: 0,
+            elapsed: Default::default(),
+            telemetry: &t,
+            zones: &z,
+            commands,
+            events: &[],
+            in_path: true,
+            drops: Default::default(),
+            route: None,
+            now: None,
+        };
+        run.step(&obs)
+    }
+
+    #[test]
+    fn a_pair_wires_the_monitor_into_the_actuator_by_connect_and_denies_by_output() {
+        let src = "monitor Watch { env { low: bool } sys { alarm: bool }
+                 guarantee { init !alarm; always next(alarm) <-> next(low); } }
+             machine Act { env { attack: bool } sys { home: bool, no_mission: bool }
+                 guarantee { init !home & !no_mission; always next(home) <-> home | next(attack);
+                             always next(no_mission) <-> next(attack); } }
+             connect Watch.alarm -> Act.attack;";
+        let f = from_source(src, Format::Gr1, "p.gr1", None).unwrap();
+        let acts = [
+            ("home".to_string(), "land".to_string()),
+            ("alarm".to_string(), "alarm".to_string()),
+            ("no_mission".to_string(), "deny:mission".to_string()),
+        ];
+        let binds = [("low".to_string(), "battery_low".to_string())];
+        let mut run = SpecRun::setup(&f, &Selection::default(), &binds, &acts, false).unwrap();
+        assert_eq!(run.names(), ["Watch", "Act"]);
+        assert!(
+            run.describe()
+                .contains("attack               <- monitor.alarm"),
+            "{}",
+            run.describe()
+        );
+        let s = step(&mut run, 90, &[]).unwrap();
+        assert_eq!(s.actions, Actions::default());
+        assert_eq!(s.record["Act"]["home"], false);
+        assert_eq!(run.verdict(&Command::MissionClear), Verdict::Forward);
+        // The battery runs low: the alarm, the actuator's answer in the same tick.
+        let s = step(&mut run, 10, &[]).unwrap();
+        assert_eq!(s.actions.alarms, ["alarm"]);
+        assert_eq!(
+            s.actions.mode.as_ref().map(|m| m.mode),
+            Some(copter_mode::LAND)
+        );
+        assert!(s.actions.lock);
+        assert!(
+            matches!(run.verdict(&Command::MissionClear), Verdict::Drop(w) if w.contains("no_mission"))
+        );
+        assert_eq!(
+            run.verdict(&Command::SetMode(copter_mode::AUTO)),
+            Verdict::Forward
+        );
+        // The battery recovers: the alarm and the denial end, the landing stays.
+        let s = step(&mut run, 90, &[]).unwrap();
+        assert!(s.actions.alarms.is_empty() && s.actions.lock);
+        assert_eq!(run.verdict(&Command::MissionClear), Verdict::Forward);
+        // --monitor / --actuator pick the same pair; the same name picks the same wire.
+        let sel = Selection {
+            machine: None,
+            monitor: Some("Watch".into()),
+            actuator: Some("Act".into()),
+        };
+        let run = SpecRun::setup(&f, &sel, &binds, &[], false).unwrap();
+        assert_eq!(run.inputs()[1][0].shown, "monitor.alarm");
+        let e = SpecRun::setup(
+            &f,
+            &Selection {
+                monitor: Some("Watch".into()),
+                ..Selection::default()
+            },
+            &binds,
+            &[],
+            false,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("needs both"), "{e}");
+    }
+}
