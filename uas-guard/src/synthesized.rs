@@ -808,6 +808,44 @@ impl SpecRun {
         &self.outputs
     }
 
+    /// The bindings as JSON: per machine (`role`: `machine`, `monitor` or `actuator`), each
+    /// input with its source and each output with its countermeasure (`null`: traced only).
+    pub fn bindings_json(&self) -> Value {
+        let pair = self.machines.len() == 2;
+        let list: Vec<Value> = self
+            .machines
+            .iter()
+            .enumerate()
+            .map(|(k, m)| {
+                let inputs: Map<String, Value> = self.inputs[k]
+                    .iter()
+                    .map(|b| (b.name.clone(), Value::String(b.shown.clone())))
+                    .collect();
+                let outputs: Map<String, Value> = m
+                    .vars
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, v)| v.owner == Owner::Sys && !v.hidden)
+                    .map(|(v, var)| {
+                        let cm = self
+                            .outputs
+                            .iter()
+                            .find(|b| b.machine == k && b.var == v)
+                            .map_or(Value::Null, |b| Value::String(b.countermeasure.to_string()));
+                        (var.name.clone(), cm)
+                    })
+                    .collect();
+                serde_json::json!({
+                    "machine": m.name,
+                    "role": if !pair { "machine" } else if k == 0 { "monitor" } else { "actuator" },
+                    "inputs": inputs,
+                    "outputs": outputs,
+                })
+            })
+            .collect();
+        Value::Array(list)
+    }
+
     /// The bindings as text: one line per input and per output.
     pub fn describe(&self) -> String {
         let mut o = String::new();

@@ -45,7 +45,8 @@ autopilot (guard mode) or beside them (--observer).
                        `monitor.OUT` (an actuator's input from a monitor output). Unbound
                        inputs read the signal of their own name; an actuator's input also a
                        monitor output connected to it (`connect`) or of the same name.
-                       `monitor.VAR=`, `actuator.VAR=` or `Machine.VAR=` binds one machine's
+                       `monitor.VAR=`, `actuator.VAR=` or `Machine.VAR=` binds the input of
+                       one machine only
   --act OUT=CM         what output OUT does (repeatable, or comma-separated); CM is one of:
                        alarm, rtl, land, loiter, brake, smart_rtl (or any ArduCopter mode
                        name: hold that mode and lock while true), lock, deny:mode,
@@ -297,6 +298,7 @@ pub(crate) fn run(args: Vec<OsString>, cancel: &'static AtomicBool) -> Result<u8
     }
     let machines = SpecRun::setup(&file, &a.sel, &a.binds, &a.acts, zones.is_some())?;
     let described = machines.describe();
+    let bindings = machines.bindings_json();
     let runner = Runner::with_machines(machines, config.failsafe);
     let zones = zones.unwrap_or(ZoneMap {
         home: LocalFrame { lat: 0.0, lon: 0.0 },
@@ -376,7 +378,7 @@ pub(crate) fn run(args: Vec<OsString>, cancel: &'static AtomicBool) -> Result<u8
     if a.json {
         let v = serde_json::json!({
             "spec": file.file,
-            "bindings": described,
+            "bindings": bindings,
             "report": report,
         });
         emit(&(serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"));

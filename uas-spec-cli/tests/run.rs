@@ -432,3 +432,42 @@ fn a_pair_reads_the_monitor_through_connect() {
         "{e}"
     );
 }
+
+#[test]
+fn json_report_of_a_quiet_observer_run_and_exit_0() {
+    // A vehicle on the ground: the machine does nothing for 2 s; the report is JSON.
+    let sim = sim();
+    let connect = format!("tcpout:{}", sim.addrs()[0]);
+    let spec = low_battery();
+    let out = uas_spec(&[
+        spec.to_str().unwrap(),
+        "--observer",
+        "--connect",
+        &connect,
+        "--bind",
+        "low=battery_low",
+        "--act",
+        "rtl=rtl",
+        "--duration",
+        "2",
+        "--json",
+    ])
+    .output()
+    .expect("uas-spec");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("JSON");
+    assert_eq!(v["bindings"][0]["machine"], "LowBattery");
+    assert_eq!(v["bindings"][0]["inputs"]["low"], "battery_low");
+    assert_eq!(v["bindings"][0]["outputs"]["rtl"], "rtl + lock");
+    assert_eq!(
+        v["bindings"][0]["outputs"]["low_battery"],
+        serde_json::Value::Null
+    );
+    let r = &v["report"];
+    assert!(r["ticks"].as_u64().unwrap() > 5, "{r}");
+    assert_eq!(r["alarms"], serde_json::json!([]));
+    assert_eq!(r["mode_commands"], serde_json::json!([]));
+    assert!(r["failsafe"].is_null());
+    sim.stop();
+}
