@@ -2,7 +2,7 @@
 //! command line is `uas-spec run`): no Rust to write for a spec to run on the
 //! [`Guard`](crate::guard::Guard).
 //!
-//! 1. [`load`] reads a spec file (`.gr1`, `.structuredslugs`, `.spectra`) and checks it;
+//! 1. [`load()`] reads a spec file (`.gr1`, `.structuredslugs`, `.spectra`) and checks it;
 //! 2. [`SpecRun::setup`] picks one machine, or a monitor and an actuator, synthesizes each
 //!    ([`SpecMachine`]: the engine's strategy as a `uas-table` table, evaluated by the same
 //!    code as a `gr1!` machine's), binds every input and the chosen outputs:
@@ -97,7 +97,7 @@ pub fn load(path: &Path, format: Option<Format>) -> Result<SpecFile, SetupError>
     from_source(&text, format, &shown, Some(path))
 }
 
-/// [`load`] for source text (`path`, if given, for Spectra's `import`).
+/// [`load()`] for source text (`path`, if given, for Spectra's `import`).
 pub fn from_source(
     text: &str,
     format: Format,

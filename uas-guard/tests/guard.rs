@@ -729,3 +729,87 @@ fn a_hostile_second_client_reaches_nothing_by_default() {
 fn o_zones() -> uas_guard::zones::ZoneMap {
     config().zone_map()
 }
+
+uas_runtime::gr1! {
+    /// One machine: hold position once the vehicle is 8 m up.
+    machine Hover {
+        env { alt: 0..=500 }
+        sys { up: bool }
+        guarantee { init !up; always next(up) <-> next(alt) >= 8; }
+    }
+}
+
+/// The single machine's bindings: `alt` from the signal `rel_alt_m`; `up` is an alarm and
+/// LOITER.
+struct HoverBindings;
+
+impl uas_guard::runner::MachineBindings for HoverBindings {
+    type Machine = Hover;
+    fn inputs(&mut self, obs: &uas_guard::runner::Observation<'_>) -> hover::Inputs {
+        hover::Inputs {
+            alt: uas_runtime::Bounded::saturating(uas_guard::signals::rel_alt_m(obs)),
+        }
+    }
+    fn actions(
+        &mut self,
+        _: &uas_guard::runner::Observation<'_>,
+        o: &hover::Outputs,
+    ) -> uas_guard::runner::Actions {
+        uas_guard::runner::Actions {
+            mode: o.up.then(|| uas_guard::runner::ModeRequest {
+                mode: copter_mode::LOITER,
+                reason: "8 m up".into(),
+            }),
+            alarms: if o.up { vec!["8 m up".into()] } else { vec![] },
+            lock: o.up,
+        }
+    }
+}
+
+#[test]
+fn a_single_machine_runs_on_the_guard() {
+    let cfg = config();
+    let v = sim(&cfg, 8.0);
+    let runner = uas_guard::runner::Runner::single(Hover::new(), HoverBindings, SafeAction::Rtl);
+    let guard = Guard::new(
+        cfg.guard.clone(),
+        runner,
+        cfg.zone_map(),
+        &v.endpoint(0).unwrap(),
+        &[Endpoint::TcpIn("127.0.0.1:0".into())],
+    )
+    .unwrap();
+    let gcs = Endpoint::TcpOut(guard.gcs_addr(0).unwrap().to_string());
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    let handle = thread::spawn(move || guard.run(&s, Some(Duration::from_secs(60))));
+    let mut c = Client::connect(&gcs, 255, 190).unwrap();
+    take_off(&mut c);
+    // In the air: the machine's LOITER reaches the vehicle, and GUIDED is locked out.
+    assert!(
+        c.wait(Duration::from_secs(10), |t| t.mode
+            == Some(copter_mode::LOITER)),
+        "{}",
+        c.telemetry.mode_name()
+    );
+    assert_eq!(
+        c.set_mode(copter_mode::GUIDED),
+        Some(MavResult::MAV_RESULT_DENIED)
+    );
+    c.pump(Duration::from_secs(1));
+    stop.store(true, Ordering::Relaxed);
+    let r = handle.join().unwrap();
+    assert_eq!(v.state().mode, copter_mode::LOITER);
+    // The alarm was up for many ticks: one edge.
+    assert_eq!(r.alarms.len(), 1, "{:?}", r.alarms);
+    assert_eq!(r.alarms[0].1, "8 m up");
+    assert!(r
+        .mode_commands
+        .iter()
+        .any(|m| m.mode == copter_mode::LOITER));
+    assert!(r.failsafe.is_none());
+    assert!(r
+        .dropped
+        .iter()
+        .any(|d| matches!(d.command, GcsCommand::SetMode(m) if m == copter_mode::GUIDED)));
+}
