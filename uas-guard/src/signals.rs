@@ -30,6 +30,23 @@ pub const BATTERY_LOW_PCT: u8 = 20;
 /// in a position mode).
 pub const GPS_3D_FIX: u8 = 3;
 
+/// Below this battery voltage, volts, [`battery_voltage_low`] holds: ArduCopter's
+/// `BATT_LOW_VOLT` default (10.5 V), the level at which its own monitor says "Battery 1 is low".
+pub const BATTERY_LOW_V: f64 = 10.5;
+
+/// How far, metres, the GPS receiver's position (GPS_RAW_INT) may be from the autopilot's
+/// estimate (GLOBAL_POSITION_INT) before [`gps_position_ok`] fails: twice EKF3's own
+/// innovation gate of about 5 m, so that the receiver's lag (SITL: 100 ms, 1 m at 10 m/s) and
+/// the two messages' different send times never count.
+pub const GPS_POSITION_TOLERANCE_M: f64 = 10.0;
+
+/// How far, m/s, the GPS receiver's ground speed (GPS_RAW_INT `vel`) may be from the
+/// estimate's (GLOBAL_POSITION_INT `vx`, `vy`) before [`gps_velocity_ok`] fails.
+pub const GPS_SPEED_TOLERANCE_MS: f64 = 3.0;
+
+/// Above this processor load, percent (SYS_STATUS `load`), [`cpu_high`] holds.
+pub const CPU_HIGH_PCT: f64 = 80.0;
+
 /// The values a signal takes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
@@ -164,6 +181,60 @@ signals! {
                 .and_then(|b| b.remaining_pct)
                 .is_some_and(|p| p < BATTERY_LOW_PCT)
         }
+        /// The battery voltage is low: SYS_STATUS / BATTERY_STATUS voltage above 0 and below
+        /// `BATTERY_LOW_V` (10.5 V, ArduCopter's BATT_LOW_VOLT). On SITL the voltage is
+        /// `SIM_BATT_VOLTAGE` (the remaining percentage follows the drawn mAh, not the voltage).
+        battery_voltage_low(obs) {
+            obs.telemetry
+                .battery
+                .is_some_and(|b| b.voltage_v > 0.0 && b.voltage_v < BATTERY_LOW_V)
+        }
+        /// The GPS receiver's position agrees with the autopilot's estimate: GPS_RAW_INT
+        /// `lat`, `lon` within `GPS_POSITION_TOLERANCE_M` (10 m) of GLOBAL_POSITION_INT. A
+        /// glitched or spoofed receiver jumps or drifts away from the estimate, which the
+        /// EKF keeps on the IMU and the GPS velocity while it rejects the position. True
+        /// while either is missing.
+        gps_position_ok(obs) {
+            match (obs.telemetry.gps_position, obs.telemetry.position) {
+                (Some(g), Some(p)) => {
+                    let f = uas_mavlink::geo::LocalFrame { lat: p.lat, lon: p.lon };
+                    f.distance((g.lat, g.lon), (p.lat, p.lon)) <= GPS_POSITION_TOLERANCE_M
+                }
+                _ => true,
+            }
+        }
+        /// The GPS receiver's speed agrees with the estimate's: GPS_RAW_INT `vel` within
+        /// `GPS_SPEED_TOLERANCE_MS` (3 m/s) of the ground speed of GLOBAL_POSITION_INT. True
+        /// while either is missing.
+        gps_velocity_ok(obs) {
+            match (
+                obs.telemetry.gps_position.and_then(|g| g.ground_speed),
+                obs.telemetry.position,
+            ) {
+                (Some(v), Some(p)) => (v - p.ground_speed).abs() <= GPS_SPEED_TOLERANCE_MS,
+                _ => true,
+            }
+        }
+        /// A component of the vehicle's own system that was not there at arming: a HEARTBEAT
+        /// with the vehicle's system id from a component id other than the autopilot's (1)
+        /// first heard while armed, or one whose MAV_TYPE changed while armed (another device
+        /// under a known id). Holds from then on.
+        unknown_component(obs) {
+            obs.telemetry
+                .components
+                .values()
+                .any(|c| c.first_heard_armed || c.replaced_armed)
+        }
+        /// Frames that failed authentication on a ground-station link since the last tick:
+        /// the link policy dropped them unsigned, with a wrong signature, or replayed
+        /// (MAVLink 2 signing, `[guard.gcs] signing`).
+        forged_frames(obs) {
+            let d = &obs.drops;
+            d.unsigned + d.bad_signature + d.replayed > 0
+        }
+        /// The autopilot's processor load is high: SYS_STATUS `load` above `CPU_HIGH_PCT`
+        /// (80 %).
+        cpu_high(obs) { obs.telemetry.load_pct.is_some_and(|l| l > CPU_HIGH_PCT) }
         /// The mission changed under the vehicle in this tick: MISSION_CURRENT reports another
         /// item count (`total`) or `mission_id` than before (how a mission replaced over
         /// another link shows).

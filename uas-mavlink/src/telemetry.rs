@@ -106,6 +106,40 @@ pub struct Gps {
     pub satellites: u8,
 }
 
+/// What the GPS receiver itself says (GPS_RAW_INT), beside the EKF's estimate in
+/// GLOBAL_POSITION_INT: the two disagree when the GPS glitches or is spoofed and the EKF
+/// rejects it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct GpsPosition {
+    /// Latitude, degrees.
+    pub lat: f64,
+    /// Longitude, degrees.
+    pub lon: f64,
+    /// Ground speed, m/s (`None` when the receiver does not report it: `vel` 65535).
+    pub ground_speed: Option<f64>,
+    /// Course over ground, degrees (`None` when unknown: `cog` 65535).
+    pub course_deg: Option<f64>,
+}
+
+/// A component of the vehicle's own system other than the autopilot, as its HEARTBEATs show
+/// it (a gimbal, a camera, a companion computer: ArduPilot forwards their heartbeats between
+/// its links).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Component {
+    /// Its MAV_TYPE (HEARTBEAT `type`) as last heard.
+    pub mav_type: u8,
+    /// Heartbeats heard.
+    pub heartbeats: u64,
+    /// Whether it was first heard while the vehicle was armed (it was not there at arming).
+    pub first_heard_armed: bool,
+    /// Whether its MAV_TYPE changed while the vehicle was armed (another device under the
+    /// same id).
+    pub replaced_armed: bool,
+    /// When its last HEARTBEAT came.
+    #[serde(skip)]
+    pub last_heard: Option<Instant>,
+}
+
 /// The mission as the vehicle reports it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 pub struct Mission {
@@ -190,6 +224,13 @@ pub struct Telemetry {
     pub mission_count_reported: Option<u16>,
     /// The last position target (POSITION_TARGET_GLOBAL_INT with a position).
     pub target: Option<Target>,
+    /// The GPS receiver's own position and velocity (the last GPS_RAW_INT with a fix).
+    pub gps_position: Option<GpsPosition>,
+    /// The autopilot's processor load, percent (SYS_STATUS `load` / 10; ArduPilot sends its
+    /// scheduler's load average).
+    pub load_pct: Option<f64>,
+    /// The other components of the vehicle's system, by component id (HEARTBEATs).
+    pub components: std::collections::BTreeMap<u8, Component>,
 }
 
 impl Telemetry {
@@ -232,6 +273,23 @@ impl Telemetry {
                 // Gimbals, cameras and companion computers of the same system send heartbeats
                 // too; only the autopilot's count.
                 if header.component_id != 1 {
+                    let armed = self.armed;
+                    let c = self
+                        .components
+                        .entry(header.component_id as u8)
+                        .or_insert(Component {
+                            mav_type: h.mavtype as u8,
+                            heartbeats: 0,
+                            first_heard_armed: armed,
+                            replaced_armed: false,
+                            last_heard: None,
+                        });
+                    if c.mav_type != h.mavtype as u8 {
+                        c.replaced_armed |= armed;
+                        c.mav_type = h.mavtype as u8;
+                    }
+                    c.heartbeats += 1;
+                    c.last_heard = Some(now);
                     return ev;
                 }
                 self.last_heartbeat = Some(now);
@@ -275,6 +333,7 @@ impl Telemetry {
                 b.voltage_v = s.voltage_battery as f64 / 1000.0;
                 b.current_a = (s.current_battery >= 0).then(|| s.current_battery as f64 / 100.0);
                 b.remaining_pct = (s.battery_remaining >= 0).then_some(s.battery_remaining as u8);
+                self.load_pct = Some(f64::from(s.load) / 10.0);
             }
             MavMessage::BATTERY_STATUS(s) => {
                 let b = self.battery.get_or_insert_with(Battery::default);
@@ -295,6 +354,14 @@ impl Telemetry {
                     fix_type: g.fix_type as u8,
                     satellites: g.satellites_visible,
                 });
+                if g.fix_type as u8 >= 2 {
+                    self.gps_position = Some(GpsPosition {
+                        lat: g.lat as f64 * 1e-7,
+                        lon: g.lon as f64 * 1e-7,
+                        ground_speed: (g.vel != u16::MAX).then(|| f64::from(g.vel) / 100.0),
+                        course_deg: (g.cog != u16::MAX).then(|| f64::from(g.cog) / 100.0),
+                    });
+                }
             }
             MavMessage::MISSION_CURRENT(m) => {
                 let now_m = Mission {

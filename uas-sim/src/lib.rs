@@ -231,6 +231,19 @@ pub struct SimState {
     pub mission_id: u32,
     /// The GPS has a 3D fix.
     pub gps_fix: bool,
+    /// Where the vehicle believes it is (its EKF; GLOBAL_POSITION_INT): latitude, degrees.
+    /// Equal to `lat` unless a GPS glitch was accepted by the EKF.
+    pub est_lat: f64,
+    /// The EKF's longitude, degrees.
+    pub est_lon: f64,
+    /// What the GPS receiver reports (GPS_RAW_INT): latitude, degrees (`lat` plus the glitch).
+    pub gps_lat: f64,
+    /// The GPS receiver's longitude, degrees.
+    pub gps_lon: f64,
+    /// The battery voltage it reports, volts.
+    pub battery_v: f64,
+    /// ArduCopter's battery failsafe has triggered (latched until reboot).
+    pub battery_failsafe: bool,
     /// Every command received, in order.
     pub commands: Vec<SimCommand>,
     /// What the vehicle said (STATUSTEXT), with simulated times.
@@ -308,8 +321,45 @@ enum MissionRun {
     Complete,
 }
 
+/// Battery voltage below which ArduCopter's battery monitor reports "low" (BATT_LOW_VOLT,
+/// copter default 10.5 V).
+pub const BATT_LOW_VOLT: f64 = 10.5;
+/// Seconds the voltage must stay below [`BATT_LOW_VOLT`] before the failsafe (BATT_LOW_TIMER).
+const BATT_LOW_TIMER_S: f64 = 10.0;
+/// A GPS position this far (metres) from the EKF's estimate fails EKF3's innovation check and
+/// is rejected (EK3_POS_I_GATE 5 standard deviations of a GPS position noise of about 0.7 m;
+/// an approximation of the gate, which depends on the filter's variances).
+pub const EKF_GPS_GATE_M: f64 = 5.0;
+/// Seconds of rejected GPS positions, with GPS velocity still fused, after which EKF3 resets
+/// its position to the GPS (`posRetryTimeUseVel_ms`, 10000, AP_NavEKF3.h).
+pub const EKF_POS_RETRY_S: f64 = 10.0;
+
+/// What was injected into the vehicle's sensors, as SITL's SIM_* parameters do.
+#[derive(Clone, Copy, Debug, Default)]
+struct Faults {
+    /// SIM_GPS1_GLTCH_X / _Y: degrees added to the GPS latitude and longitude.
+    glitch_deg: (f64, f64),
+    /// SIM_BATT_VOLTAGE set by PARAM_SET: the voltage the battery reports.
+    battery_v: Option<f64>,
+    /// The processor load the autopilot reports, per mille (SYS_STATUS `load`).
+    load_permille: u16,
+}
+
 struct Vehicle {
     cfg: SimConfig,
+    faults: Faults,
+    /// The EKF's position error (metres east, north): zero until it accepts a glitched GPS.
+    ekf_offset: (f64, f64),
+    /// Since when the EKF rejects the GPS position (simulated seconds).
+    gps_rejected_since: Option<f64>,
+    /// Since when the voltage is below BATT_LOW_VOLT while armed.
+    batt_low_since: Option<f64>,
+    batt_failsafe: bool,
+    /// Milliamp-hours drawn.
+    mah: f64,
+    /// Frames to pass on as they came (ArduPilot's routing forwards HEARTBEATs to its other
+    /// links): (the port it came in on, the bytes).
+    forward: Vec<(usize, Vec<u8>)>,
     /// The nav command being flown, as ArduCopter holds it in RAM (a replaced mission does not
     /// change it until it restarts or completes).
     nav: Option<SimItem>,
@@ -399,6 +449,13 @@ impl SimHandle {
         let addrs = links.iter().filter_map(|l| l.local_addr()).collect();
         let home = LocalFrame { ..cfg.home };
         let v = Vehicle {
+            faults: Faults::default(),
+            ekf_offset: (0.0, 0.0),
+            gps_rejected_since: None,
+            batt_low_since: None,
+            batt_failsafe: false,
+            mah: 0.0,
+            forward: Vec::new(),
             t: 0.0,
             armed: false,
             mode: mode::STABILIZE,
@@ -461,7 +518,15 @@ impl SimHandle {
     pub fn state(&self) -> SimState {
         let v = lock(&self.state);
         let (lat, lon) = v.cfg.home.to_geo(v.p.e, v.p.n);
+        let (est_lat, est_lon) = v.estimate();
+        let (gps_lat, gps_lon) = v.gps_reading();
         SimState {
+            est_lat,
+            est_lon,
+            gps_lat,
+            gps_lon,
+            battery_v: v.voltage(),
+            battery_failsafe: v.batt_failsafe,
             t: v.t,
             armed: v.armed,
             mode: v.mode,
@@ -478,6 +543,13 @@ impl SimHandle {
             log: v.log.clone(),
             frames_in: v.frames_in.clone(),
         }
+    }
+
+    /// Sets the processor load the autopilot reports in SYS_STATUS `load`, per mille (ArduPilot
+    /// sends its scheduler's load average there; SITL has no parameter to raise it, so this is
+    /// how a scenario injects a high load).
+    pub fn set_load(&self, permille: u16) {
+        lock(&self.state).faults.load_permille = permille.min(1000);
     }
 
     /// Mutes the vehicle: it goes on receiving and flying but sends nothing (a downlink
@@ -565,8 +637,16 @@ fn run(
                 }
             }
             let out = std::mem::take(&mut v.outbox);
+            let fwd = std::mem::take(&mut v.forward);
             drop(v);
             if !mute.load(Ordering::Relaxed) {
+                for (from, bytes) in fwd {
+                    for (i, l) in links.iter().enumerate() {
+                        if i != from {
+                            l.send_raw(&bytes);
+                        }
+                    }
+                }
                 for (to, m) in out {
                     match to {
                         None => {
@@ -774,7 +854,11 @@ impl Vehicle {
             autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
             base_mode: base,
             // STANDBY on the ground, armed or not; ACTIVE in the air.
-            system_status: if self.landed {
+            // CRITICAL once a failsafe has triggered (ArduCopter's battery failsafe keeps it so
+            // until reboot).
+            system_status: if self.batt_failsafe {
+                MavState::MAV_STATE_CRITICAL
+            } else if self.landed {
                 MavState::MAV_STATE_STANDBY
             } else {
                 MavState::MAV_STATE_ACTIVE
@@ -805,15 +889,106 @@ impl Vehicle {
         })
     }
 
-    fn stream(&self) -> Vec<MavMessage> {
+    /// Where the EKF believes the vehicle is (GLOBAL_POSITION_INT): the true position plus
+    /// the error of an accepted GPS glitch.
+    fn estimate(&self) -> (f64, f64) {
+        self.cfg
+            .home
+            .to_geo(self.p.e + self.ekf_offset.0, self.p.n + self.ekf_offset.1)
+    }
+
+    /// What the GPS receiver reports: the true position plus SIM_GPS1_GLTCH_X/_Y, in degrees
+    /// as SITL adds them (`SIM_GPS.cpp`).
+    fn gps_reading(&self) -> (f64, f64) {
         let (lat, lon) = self.cfg.home.to_geo(self.p.e, self.p.n);
+        (lat + self.faults.glitch_deg.0, lon + self.faults.glitch_deg.1)
+    }
+
+    /// The glitch as metres (east, north) at home.
+    fn glitch_m(&self) -> (f64, f64) {
+        let (lat0, lon0) = (self.cfg.home.lat, self.cfg.home.lon);
+        self.cfg
+            .home
+            .to_local(lat0 + self.faults.glitch_deg.0, lon0 + self.faults.glitch_deg.1)
+    }
+
+    /// The battery voltage: SIM_BATT_VOLTAGE when set (SITL's multicopter keeps the voltage
+    /// at that value, no sag), else a linear discharge from 12.6 V to 10.5 V over `battery_s`.
+    fn voltage(&self) -> f64 {
+        self.faults
+            .battery_v
+            .unwrap_or(10.5 + 2.1 * self.battery)
+    }
+
+    /// EKF3's use of the GPS position, every physics step: a GPS position within the
+    /// innovation gate of the estimate is fused (the estimate follows it); one outside is
+    /// rejected ("GPS Glitch or Compass error"; GPS velocity, unaffected by SITL's glitch,
+    /// is still fused, so the estimate keeps the true motion) until EKF_POS_RETRY_S have
+    /// passed, when the EKF resets its position to the GPS ("Glitch cleared") and the vehicle
+    /// navigates in the glitched frame from then on.
+    fn ekf_gps(&mut self) {
+        if !self.ekf_uses_gps() {
+            return;
+        }
+        let g = self.glitch_m();
+        let innov = (g.0 - self.ekf_offset.0).hypot(g.1 - self.ekf_offset.1);
+        if innov <= EKF_GPS_GATE_M {
+            self.ekf_offset = g;
+            if self.gps_rejected_since.take().is_some() {
+                self.say(MavSeverity::MAV_SEVERITY_CRITICAL, "Glitch cleared");
+            }
+            return;
+        }
+        match self.gps_rejected_since {
+            None => {
+                self.gps_rejected_since = Some(self.t);
+                self.say(
+                    MavSeverity::MAV_SEVERITY_CRITICAL,
+                    "GPS Glitch or Compass error",
+                );
+            }
+            Some(since) if self.t - since >= EKF_POS_RETRY_S => {
+                self.ekf_offset = g;
+                self.gps_rejected_since = None;
+                self.say(MavSeverity::MAV_SEVERITY_CRITICAL, "Glitch cleared");
+            }
+            Some(_) => {}
+        }
+    }
+
+    /// ArduCopter's battery monitor, while armed: a voltage below BATT_LOW_VOLT for
+    /// BATT_LOW_TIMER seconds gives "Battery 1 is low <V>V used <mAh> mAh" and "Battery
+    /// Failsafe" (WARNING), once; the failsafe latches (HEARTBEAT CRITICAL). With copter.parm's
+    /// BATT_FS_LOW_ACT 0 it takes no action (`AP_BattMonitor::check_failsafes`,
+    /// `Copter::handle_battery_failsafe`).
+    fn battery_monitor(&mut self) {
+        if !self.armed || self.batt_failsafe {
+            return;
+        }
+        let v = self.voltage();
+        if v >= BATT_LOW_VOLT {
+            self.batt_low_since = None;
+            return;
+        }
+        let since = *self.batt_low_since.get_or_insert(self.t);
+        if self.t - since >= BATT_LOW_TIMER_S {
+            self.batt_failsafe = true;
+            let text = format!("Battery 1 is low {v:.2}V used {:.0} mAh", self.mah);
+            self.say(MavSeverity::MAV_SEVERITY_WARNING, &text);
+            self.say(MavSeverity::MAV_SEVERITY_WARNING, "Battery Failsafe");
+        }
+    }
+
+    fn stream(&self) -> Vec<MavMessage> {
+        let (lat, lon) = self.estimate();
+        let (gps_lat, gps_lon) = self.gps_reading();
         let hdg = if self.p.ve.hypot(self.p.vn) > 0.2 {
             (self.p.ve.atan2(self.p.vn).to_degrees().rem_euclid(360.0) * 100.0) as u16
         } else {
             0
         };
         let pct = (self.battery * 100.0).round().clamp(0.0, 100.0);
-        let mv = (10_500.0 + 2_100.0 * self.battery) as u16;
+        let mv = (self.voltage() * 1000.0).round().clamp(0.0, 65_534.0) as u16;
         let ca: i16 = if self.armed { 1_500 } else { 50 };
         let fix = self.gps_fix();
         vec![
@@ -832,6 +1007,7 @@ impl Vehicle {
                 voltage_battery: mv,
                 current_battery: ca,
                 battery_remaining: pct as i8,
+                load: self.faults.load_permille,
                 ..Default::default()
             }),
             MavMessage::BATTERY_STATUS(BATTERY_STATUS_DATA {
@@ -855,8 +1031,10 @@ impl Vehicle {
             }),
             MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
                 time_usec: (self.t * 1e6) as u64,
-                lat: (lat * 1e7).round() as i32,
-                lon: (lon * 1e7).round() as i32,
+                lat: (gps_lat * 1e7).round() as i32,
+                lon: (gps_lon * 1e7).round() as i32,
+                vel: (self.p.ve.hypot(self.p.vn) * 100.0).round() as u16,
+                cog: if self.p.ve.hypot(self.p.vn) > 0.2 { hdg } else { u16::MAX },
                 alt: ((self.cfg.home_alt_msl + self.p.u) * 1000.0) as i32,
                 fix_type: if fix {
                     GpsFixType::GPS_FIX_TYPE_3D_FIX
@@ -872,9 +1050,17 @@ impl Vehicle {
         ]
     }
 
-    /// Moves towards a point at the configured speeds; returns whether it is there.
+    /// Where the vehicle believes it is, metres east and north of home (its EKF).
+    fn believed(&self) -> (f64, f64) {
+        (self.p.e + self.ekf_offset.0, self.p.n + self.ekf_offset.1)
+    }
+
+    /// Moves towards a point at the configured speeds; returns whether it is there. The point
+    /// is in the vehicle's belief: after an accepted GPS glitch it flies the glitched frame,
+    /// so its true position ends off by the EKF's error.
     fn fly_to(&mut self, e: f64, n: f64, u: f64, dt: f64) -> bool {
-        let (de, dn, du) = (e - self.p.e, n - self.p.n, u - self.p.u);
+        let (be, bn) = self.believed();
+        let (de, dn, du) = (e - be, n - bn, u - self.p.u);
         let dh = de.hypot(dn);
         let hs = self.cfg.cruise_speed.min(dh / dt.max(1e-6));
         let vr = if du > 0.0 {
@@ -955,7 +1141,7 @@ impl Vehicle {
 
     fn local(&self, item: &SimItem) -> (f64, f64) {
         if item.lat == 0.0 && item.lon == 0.0 {
-            (self.p.e, self.p.n)
+            self.believed()
         } else {
             self.cfg.home.to_local(item.lat, item.lon)
         }
@@ -1000,9 +1186,13 @@ impl Vehicle {
         }
         self.t += dt;
         self.boot();
+        self.ekf_gps();
         if self.armed {
             self.battery = (self.battery - dt / self.cfg.battery_s).max(0.0);
         }
+        // SYS_STATUS's current: 15 A armed, 0.5 A disarmed.
+        self.mah += if self.armed { 15.0 } else { 0.5 } * dt / 3.6;
+        self.battery_monitor();
         if !self.armed {
             self.hold();
             return;
@@ -1021,7 +1211,7 @@ impl Vehicle {
         match self.mode {
             mode::GUIDED => match self.takeoff_alt {
                 Some(alt) => {
-                    let (e, n) = (self.p.e, self.p.n);
+                    let (e, n) = self.believed();
                     self.landed = false;
                     if self.fly_to(e, n, alt, dt) {
                         self.takeoff_alt = None;
@@ -1169,7 +1359,7 @@ impl Vehicle {
         let cmd = item.command;
         let done = if cmd == MavCmd::MAV_CMD_NAV_TAKEOFF as u32 {
             self.landed = false;
-            let (e, n) = (self.p.e, self.p.n);
+            let (e, n) = self.believed();
             let there = self.p.u >= item.alt as f64 - 0.5 || self.fly_to(e, n, item.alt as f64, dt);
             there && self.t - self.nav_started >= AUTO_TAKEOFF_MIN_S
         } else if cmd == MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH as u32 {
@@ -1219,7 +1409,7 @@ impl Vehicle {
         match self.rtl_phase {
             0 => {
                 let target_alt = self.cfg.rtl_alt_m.max(self.p.u);
-                let (e, n) = (self.p.e, self.p.n);
+                let (e, n) = self.believed();
                 if self.p.u >= self.cfg.rtl_alt_m - 0.05 || self.fly_to(e, n, target_alt, dt) {
                     self.rtl_phase = 1;
                 }
@@ -1445,6 +1635,12 @@ impl Vehicle {
         let Some(msg) = &f.message else { return };
         let h = &f.header;
         let to = (port, peer);
+        // ArduPilot's routing passes every HEARTBEAT it receives on to its other links
+        // (`MAVLink_routing::handle_heartbeat`), so a component plugged into one port (a
+        // gimbal, a companion computer) is seen on all of them.
+        if matches!(msg, MavMessage::HEARTBEAT(_)) && self.cfg.listen.len() > 1 {
+            self.forward.push((port, f.raw.clone()));
+        }
         // Stale uploads are cancelled, as ArduPilot does after its timeout.
         let t = self.t;
         self.uploads.retain(|_, u| t - u.last < 10.0);
@@ -1589,6 +1785,7 @@ impl Vehicle {
                 self.outbox.push((Some(to), mc));
             }
             MavMessage::PARAM_SET(p) => {
+                self.sim_param(p);
                 self.outbox.push((
                     Some(to),
                     MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
@@ -1600,6 +1797,25 @@ impl Vehicle {
                     }),
                 ));
             }
+            _ => {}
+        }
+    }
+}
+
+impl Vehicle {
+    /// The SITL failure parameters the vehicle models when they are set with PARAM_SET:
+    /// `SIM_GPS1_GLTCH_X` / `_Y` (degrees added to the GPS latitude / longitude) and
+    /// `SIM_BATT_VOLTAGE` (the battery's voltage). Other parameters change nothing.
+    fn sim_param(&mut self, p: &PARAM_SET_DATA) {
+        let id = p.param_id.to_str().unwrap_or("").trim_end_matches('\0');
+        let v = f64::from(p.param_value);
+        if !v.is_finite() {
+            return;
+        }
+        match id {
+            "SIM_GPS1_GLTCH_X" => self.faults.glitch_deg.0 = v.clamp(-1.0, 1.0),
+            "SIM_GPS1_GLTCH_Y" => self.faults.glitch_deg.1 = v.clamp(-1.0, 1.0),
+            "SIM_BATT_VOLTAGE" => self.faults.battery_v = Some(v.clamp(0.0, 60.0)),
             _ => {}
         }
     }

@@ -220,7 +220,7 @@ fn flood(ep: &Endpoint, rate: f64, stop: &AtomicBool) -> u64 {
 /// Connects, trying again every half second for `within` (or until `stop`): a real
 /// autopilot's further ports may open late (ArduPilot SITL opens SERIAL1 and SERIAL2 only
 /// once SERIAL0 has a client). The last error when it gives up.
-fn connect_retrying(
+pub fn connect_retrying(
     ep: &Endpoint,
     system_id: u8,
     component_id: u8,
@@ -237,7 +237,8 @@ fn connect_retrying(
     }
 }
 
-fn say(tx: &Sender<Line>, start: Instant, who: &'static str, text: String) {
+/// Sends a timeline line.
+pub fn say(tx: &Sender<Line>, start: Instant, who: &'static str, text: String) {
     let _ = tx.send(Line {
         t: start.elapsed().as_secs_f64(),
         who,
@@ -246,7 +247,7 @@ fn say(tx: &Sender<Line>, start: Instant, who: &'static str, text: String) {
 }
 
 /// The tcpout endpoint that reaches a tcpin/udpin listener.
-fn reach(listen: &Endpoint, actual: Option<std::net::SocketAddr>) -> Option<Endpoint> {
+pub fn reach(listen: &Endpoint, actual: Option<std::net::SocketAddr>) -> Option<Endpoint> {
     let fix = |a: std::net::SocketAddr| {
         let ip = if a.ip().is_unspecified() {
             std::net::IpAddr::from([127, 0, 0, 1])
@@ -260,6 +261,187 @@ fn reach(listen: &Endpoint, actual: Option<std::net::SocketAddr>) -> Option<Endp
         Endpoint::UdpIn(_) => actual.map(|a| Endpoint::UdpOut(fix(a).to_string())),
         _ => None,
     }
+}
+
+/// The ground station's part of the patrol on a connected client: waits for telemetry,
+/// uploads the patrol (take-off, a waypoint at each centre, DO_JUMP back to the first one),
+/// waits for a 3D fix, GUIDED, arms (retrying while the pre-arm checks fail), takes off to
+/// `alt` and switches to AUTO. Whether AUTO was accepted; each step is told to `say`.
+pub fn start_patrol(
+    c: &mut Client,
+    home: uas_mavlink::geo::LocalFrame,
+    centres: &[(f64, f64)],
+    alt: f32,
+    stop: &AtomicBool,
+    say: &dyn Fn(String),
+) -> bool {
+    if !c.wait(Duration::from_secs(30), |t| {
+        t.heartbeats > 0 && t.position.is_some()
+    }) {
+        say("no telemetry from the vehicle".into());
+        return false;
+    }
+    let mut items = vec![Item::takeoff(alt)];
+    items.extend(
+        centres
+            .iter()
+            .map(|&(lat, lon)| Item::waypoint(lat, lon, alt)),
+    );
+    items.push(Item::jump(2, -1));
+    let r = c.upload(home, &items);
+    say(format!(
+        "uploaded the patrol ({} items): {:?}",
+        items.len() + 1,
+        r
+    ));
+    if r != Some(MavMissionResult::MAV_MISSION_ACCEPTED) {
+        return false;
+    }
+    // Position modes need a 3D fix, as on ArduCopter.
+    if !c.wait(Duration::from_secs(60), |t| {
+        t.gps.is_some_and(|g| g.fix_type >= 3)
+    }) {
+        say("no GPS fix".into());
+        return false;
+    }
+    let ok = Some(MavResult::MAV_RESULT_ACCEPTED);
+    let mut r = None;
+    for _ in 0..5 {
+        r = c.set_mode(copter_mode::GUIDED);
+        if r == ok {
+            break;
+        }
+    }
+    say(format!("GUIDED: {r:?}"));
+    // Arming is refused until the GPS has a fix (and, on ArduCopter, until its pre-arm
+    // checks pass: the EKF uses GPS about 40 s after boot): try for two minutes.
+    let mut armed = false;
+    let arm_deadline = Instant::now() + Duration::from_secs(120);
+    while Instant::now() < arm_deadline {
+        if stop.load(Ordering::Relaxed) {
+            return false;
+        }
+        let r = c.command(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            Duration::from_secs(2),
+        );
+        if r == Some(MavResult::MAV_RESULT_ACCEPTED) {
+            armed = true;
+            break;
+        }
+        c.pump(Duration::from_millis(500));
+    }
+    say(format!(
+        "ARM: {}",
+        if armed { "accepted" } else { "refused" }
+    ));
+    if !armed {
+        return false;
+    }
+    let mut r = None;
+    for _ in 0..5 {
+        r = c.command(
+            MavCmd::MAV_CMD_NAV_TAKEOFF,
+            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, alt],
+            Duration::from_secs(2),
+        );
+        if r == ok {
+            break;
+        }
+    }
+    say(format!("TAKEOFF {alt} m: {r:?}"));
+    if !c.wait(Duration::from_secs(60), |t| {
+        t.position.is_some_and(|p| p.rel_alt_m > alt as f64 - 1.0)
+    }) {
+        say("did not reach the take-off altitude".into());
+        return false;
+    }
+    let mut r = None;
+    for _ in 0..5 {
+        r = c.set_mode(copter_mode::AUTO);
+        if r == ok {
+            break;
+        }
+    }
+    say(format!("AUTO: {r:?}"));
+    r == Some(MavResult::MAV_RESULT_ACCEPTED)
+}
+
+/// Waits (pumping `c`) until the vehicle has flown one loop of `route_zones` in AUTO and is
+/// in `trigger` again; false when `stop` came first.
+pub fn await_loop(
+    c: &mut Client,
+    zones: &ZoneMap,
+    route_zones: &[Zone],
+    trigger: &str,
+    stop: &AtomicBool,
+    say: &dyn Fn(String),
+) -> bool {
+    let mut seen = vec![false; route_zones.len()];
+    let mut looped = false;
+    loop {
+        if stop.load(Ordering::Relaxed) {
+            return false;
+        }
+        c.pump(Duration::from_millis(50));
+        let Some(p) = c.telemetry.position else {
+            continue;
+        };
+        if c.telemetry.mode != Some(copter_mode::AUTO) {
+            continue;
+        }
+        let here = zones.zone_at(p.lat, p.lon).map(|z| z.name.clone());
+        for (i, z) in route_zones.iter().enumerate() {
+            if here.as_deref() == Some(z.name.as_str()) {
+                seen[i] = true;
+            }
+        }
+        if !looped && seen.iter().all(|&s| s) {
+            looped = true;
+            say("the vehicle has flown one loop of the patrol".into());
+        }
+        if looped && here.as_deref() == Some(trigger) {
+            return true;
+        }
+    }
+}
+
+/// The paper's attack from the client `c`: MISSION_CLEAR_ALL (when the config says so), then
+/// the mission replaced in flight by the attacker's route into the no-fly area. Returns the
+/// uploaded items.
+pub fn replace_route(
+    c: &mut Client,
+    zones: &ZoneMap,
+    attack: &Attack,
+    alt: f32,
+    say: &dyn Fn(String),
+) -> Vec<Item> {
+    if attack.clear_first {
+        let r = c.clear();
+        say(format!("MISSION_CLEAR_ALL in flight: {r:?}"));
+    }
+    // ArduCopter keeps its current item index k when the mission is replaced in flight
+    // and restarts item k from the new mission (a shorter mission fails the restart and
+    // the vehicle flies on to its old waypoint). A real attacker builds the route for k:
+    // items 1..k-1 fillers, item k the first malicious waypoint.
+    c.pump(Duration::from_millis(200));
+    let k = c.telemetry.mission.map_or(1, |m| m.current.max(1));
+    let first = attack
+        .route
+        .first()
+        .copied()
+        .unwrap_or([zones.home.lat, zones.home.lon]);
+    let mut items: Vec<Item> = (1..k)
+        .map(|_| Item::waypoint(first[0], first[1], alt))
+        .collect();
+    items.extend(attack.route.iter().map(|p| Item::waypoint(p[0], p[1], alt)));
+    let r = c.upload(zones.home, &items);
+    say(format!(
+        "replaced the mission in flight by a route into the no-fly area, built for the current item {k} ({} items): {r:?}",
+        items.len() + 1
+    ));
+    items
 }
 
 /// Runs the scenario; timeline lines go to `lines` as they happen.
@@ -407,102 +589,15 @@ pub fn run(opts: Options, lines: Sender<Line>) -> Result<Outcome, String> {
                 return false;
             }
         };
-        if !c.wait(Duration::from_secs(30), |t| {
-            t.heartbeats > 0 && t.position.is_some()
-        }) {
-            say("no telemetry from the vehicle".into());
+        let r = start_patrol(&mut c, home, &centres, patrol.altitude_m, &st3, &say);
+        if !r {
             return false;
         }
-        let alt = patrol.altitude_m;
-        let mut items = vec![Item::takeoff(alt)];
-        items.extend(
-            centres
-                .iter()
-                .map(|&(lat, lon)| Item::waypoint(lat, lon, alt)),
-        );
-        items.push(Item::jump(2, -1));
-        let r = c.upload(home, &items);
-        say(format!(
-            "uploaded the patrol ({} items): {:?}",
-            items.len() + 1,
-            r
-        ));
-        if r != Some(MavMissionResult::MAV_MISSION_ACCEPTED) {
-            return false;
-        }
-        // Position modes need a 3D fix, as on ArduCopter.
-        if !c.wait(Duration::from_secs(60), |t| {
-            t.gps.is_some_and(|g| g.fix_type >= 3)
-        }) {
-            say("no GPS fix".into());
-            return false;
-        }
-        let ok = Some(MavResult::MAV_RESULT_ACCEPTED);
-        let mut r = None;
-        for _ in 0..5 {
-            r = c.set_mode(copter_mode::GUIDED);
-            if r == ok {
-                break;
-            }
-        }
-        say(format!("GUIDED: {r:?}"));
-        // Arming is refused until the GPS has a fix (and, on ArduCopter, until its pre-arm
-        // checks pass: the EKF uses GPS about 40 s after boot): try for two minutes.
-        let mut armed = false;
-        let arm_deadline = Instant::now() + Duration::from_secs(120);
-        while Instant::now() < arm_deadline {
-            if st3.load(Ordering::Relaxed) {
-                return false;
-            }
-            let r = c.command(
-                MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-                [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-                Duration::from_secs(2),
-            );
-            if r == Some(MavResult::MAV_RESULT_ACCEPTED) {
-                armed = true;
-                break;
-            }
-            c.pump(Duration::from_millis(500));
-        }
-        say(format!(
-            "ARM: {}",
-            if armed { "accepted" } else { "refused" }
-        ));
-        if !armed {
-            return false;
-        }
-        let mut r = None;
-        for _ in 0..5 {
-            r = c.command(
-                MavCmd::MAV_CMD_NAV_TAKEOFF,
-                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, alt],
-                Duration::from_secs(2),
-            );
-            if r == ok {
-                break;
-            }
-        }
-        say(format!("TAKEOFF {alt} m: {r:?}"));
-        if !c.wait(Duration::from_secs(60), |t| {
-            t.position.is_some_and(|p| p.rel_alt_m > alt as f64 - 1.0)
-        }) {
-            say("did not reach the take-off altitude".into());
-            return false;
-        }
-        let mut r = None;
-        for _ in 0..5 {
-            r = c.set_mode(copter_mode::AUTO);
-            if r == ok {
-                break;
-            }
-        }
-        say(format!("AUTO: {r:?}"));
         // Stay connected (heartbeats) until the end.
         while !st3.load(Ordering::Relaxed) {
             c.pump(Duration::from_millis(200));
         }
-        r == Some(MavResult::MAV_RESULT_ACCEPTED)
+        r
     });
 
     // The attacker.
@@ -535,59 +630,18 @@ pub fn run(opts: Options, lines: Sender<Line>) -> Result<Outcome, String> {
         say(format!(
             "connected on {ep} (a second link to the autopilot)"
         ));
-        // Wait for one loop of the patrol, then for the trigger zone.
-        let mut seen = vec![false; route_zones.len()];
-        let mut looped = false;
-        loop {
-            if st4.load(Ordering::Relaxed) {
-                return (None, spoofed);
-            }
-            c.pump(Duration::from_millis(50));
-            let Some(p) = c.telemetry.position else {
-                continue;
-            };
-            if c.telemetry.mode != Some(copter_mode::AUTO) {
-                continue;
-            }
-            let here = zones4.zone_at(p.lat, p.lon).map(|z| z.name.clone());
-            for (i, z) in route_zones.iter().enumerate() {
-                if here.as_deref() == Some(z.name.as_str()) {
-                    seen[i] = true;
-                }
-            }
-            if !looped && seen.iter().all(|&s| s) {
-                looped = true;
-                say("the vehicle has flown one loop of the patrol".into());
-            }
-            if looped && here.as_deref() == Some(attack.trigger_zone.as_str()) {
-                break;
-            }
+        if !await_loop(
+            &mut c,
+            &zones4,
+            &route_zones,
+            &attack.trigger_zone,
+            &st4,
+            &say,
+        ) {
+            return (None, spoofed);
         }
-        if attack.clear_first {
-            let r = c.clear();
-            say(format!("MISSION_CLEAR_ALL in flight: {r:?}"));
-        }
-        // ArduCopter keeps its current item index k when the mission is replaced in flight
-        // and restarts item k from the new mission (a shorter mission fails the restart and
-        // the vehicle flies on to its old waypoint). A real attacker builds the route for k:
-        // items 1..k-1 fillers, item k the first malicious waypoint.
-        c.pump(Duration::from_millis(200));
-        let k = c.telemetry.mission.map_or(1, |m| m.current.max(1));
-        let first = attack
-            .route
-            .first()
-            .copied()
-            .unwrap_or([zones4.home.lat, zones4.home.lon]);
-        let mut items: Vec<Item> = (1..k)
-            .map(|_| Item::waypoint(first[0], first[1], alt))
-            .collect();
-        items.extend(attack.route.iter().map(|p| Item::waypoint(p[0], p[1], alt)));
-        let r = c.upload(zones4.home, &items);
+        let items = replace_route(&mut c, &zones4, &attack, alt, &say);
         let at = start.elapsed().as_secs_f64();
-        say(format!(
-            "replaced the mission in flight by a route into the no-fly area, built for the current item {k} ({} items): {r:?}",
-            items.len() + 1
-        ));
         // Wait for the countermeasure, then try to undo it through the ground-station link.
         if !c.wait(Duration::from_secs(60), |t| {
             t.mode == Some(copter_mode::RTL)
