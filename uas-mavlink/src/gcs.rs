@@ -95,13 +95,38 @@ impl GroundStation {
         system_id: u8,
         component_id: u8,
     ) -> Result<GroundStation, LinkError> {
+        Self::connect_with(ep, system_id, component_id, crate::link::LinkOptions::default())
+    }
+
+    /// Connects like [`GroundStation::connect`] and signs every frame it sends with `key`
+    /// (MAVLink 2 signing, link id `link_id`), as a ground station with signing set up does.
+    pub fn connect_signed(
+        ep: &Endpoint,
+        system_id: u8,
+        component_id: u8,
+        key: crate::policy::SigningKey,
+        link_id: u8,
+    ) -> Result<GroundStation, LinkError> {
+        let options = crate::link::LinkOptions {
+            signer: Some(crate::policy::Signer::new(key, link_id)),
+            ..Default::default()
+        };
+        Self::connect_with(ep, system_id, component_id, options)
+    }
+
+    fn connect_with(
+        ep: &Endpoint,
+        system_id: u8,
+        component_id: u8,
+        options: crate::link::LinkOptions,
+    ) -> Result<GroundStation, LinkError> {
         let (tx, rx) = mpsc::channel();
         let header = MavHeader {
             system_id: u32::from(system_id),
             component_id,
             sequence: 0,
         };
-        let link = Link::open(ep, 0, header, tx)?;
+        let link = Link::open_with(ep, 0, header, tx, options)?;
         Ok(GroundStation {
             link,
             rx,

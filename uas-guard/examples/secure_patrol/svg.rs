@@ -1,5 +1,7 @@
 //! An SVG plot of the flown track over the zones and the no-fly area.
 
+#![allow(dead_code)]
+
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -16,23 +18,91 @@ pub fn write(path: &Path, zones: &ZoneMap, o: &Outcome) -> std::io::Result<()> {
     std::fs::write(path, render(zones, o))
 }
 
+/// One line of a plot: positions with a colour each, and how it is drawn.
+pub struct Series {
+    /// (lat, lon, colour) per point; a segment takes its end's colour.
+    pub points: Vec<(f64, f64, &'static str)>,
+    /// Dashed and thinner (a track that is not where the vehicle was: what a spoofed GPS said).
+    pub dashed: bool,
+}
+
+/// A plot of tracks over the zones and the no-fly area.
+pub struct Plot {
+    /// The title line.
+    pub title: String,
+    /// The tracks, drawn in order.
+    pub series: Vec<Series>,
+    /// Marked positions: (lat, lon, label), drawn as a red cross.
+    pub marks: Vec<(f64, f64, String)>,
+    /// The legend: (colour, text, dashed).
+    pub legend: Vec<(&'static str, String, bool)>,
+}
+
+/// Writes a plot.
+pub fn write_plot(path: &Path, zones: &ZoneMap, plot: &Plot) -> std::io::Result<()> {
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d)?;
+    }
+    std::fs::write(path, render_plot(zones, plot))
+}
+
 fn render(zones: &ZoneMap, o: &Outcome) -> String {
-    let f = zones.home;
-    let track: Vec<(f64, f64, f64, u32, bool)> = o
+    // The track, coloured by phase.
+    let attack_at = o.attack_at.unwrap_or(f64::MAX);
+    let colour = |t: f64, mode: u32, locked: bool| {
+        if locked || mode == copter_mode::RTL || mode == copter_mode::LAND {
+            "#1a9a3a"
+        } else if t >= attack_at {
+            "#e07b00"
+        } else {
+            "#1f4fa0"
+        }
+    };
+    let points = o
         .report
         .track
         .iter()
-        .map(|p| {
-            let (e, n) = f.to_local(p.lat, p.lon);
-            (e, n, p.t, p.mode, p.locked)
-        })
+        .map(|p| (p.lat, p.lon, colour(p.t, p.mode, p.locked)))
         .collect();
+    let marks = o
+        .report
+        .alarms
+        .first()
+        .and_then(|(tick, name)| {
+            let p = o.report.track.iter().find(|p| p.tick >= *tick)?;
+            Some((p.lat, p.lon, format!("alarm: {name}")))
+        })
+        .into_iter()
+        .collect();
+    render_plot(
+        zones,
+        &Plot {
+            title: "Secure patrol: Example 1 guard, the flown track over the zones (north up)"
+                .into(),
+            series: vec![Series {
+                points,
+                dashed: false,
+            }],
+            marks,
+            legend: vec![
+                ("#1f4fa0", "patrol (AUTO)".into(), false),
+                ("#e07b00", "after the mission was replaced".into(), false),
+                ("#1a9a3a", "countermeasure: RTL, land".into(), false),
+            ],
+        },
+    )
+}
+
+fn render_plot(zones: &ZoneMap, plot: &Plot) -> String {
+    let f = zones.home;
     let mut pts: Vec<(f64, f64)> = zones
         .zones
         .iter()
         .flat_map(|z| z.points.iter().map(|p| f.to_local(p[0], p[1])))
         .collect();
-    pts.extend(track.iter().map(|t| (t.0, t.1)));
+    for se in &plot.series {
+        pts.extend(se.points.iter().map(|p| f.to_local(p.0, p.1)));
+    }
     pts.push((0.0, 0.0));
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for (x, y) in &pts {
@@ -58,7 +128,8 @@ fn render(zones: &ZoneMap, o: &Outcome) -> String {
     let _ = writeln!(out, r#"<rect width="100%" height="100%" fill="white"/>"#);
     let _ = writeln!(
         out,
-        r#"<text x="20" y="24" font-size="16">Secure patrol: Example 1 guard, the flown track over the zones (north up)</text>"#
+        r#"<text x="20" y="24" font-size="16">{}</text>"#,
+        plot.title
     );
     // A 50 m scale bar.
     let _ = writeln!(
@@ -101,44 +172,37 @@ fn render(zones: &ZoneMap, o: &Outcome) -> String {
             py(n) + 4.0
         );
     }
-    // The track, coloured by phase.
-    let attack_at = o.attack_at.unwrap_or(f64::MAX);
-    let colour = |t: f64, mode: u32, locked: bool| {
-        if locked || mode == copter_mode::RTL || mode == copter_mode::LAND {
-            "#1a9a3a"
-        } else if t >= attack_at {
-            "#e07b00"
+    for se in &plot.series {
+        let (width, dash) = if se.dashed {
+            ("1.8", r#" stroke-dasharray="6,4""#)
         } else {
-            "#1f4fa0"
-        }
-    };
-    for w2 in track.windows(2) {
-        let (a, b) = (w2[0], w2[1]);
-        let _ = writeln!(
-            out,
-            r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{}" stroke-width="2.5"/>"#,
-            px(a.0),
-            py(a.1),
-            px(b.0),
-            py(b.1),
-            colour(b.2, b.3, b.4)
-        );
-    }
-    // Where the alarm was raised.
-    if let Some((tick, name)) = o.report.alarms.first() {
-        if let Some(p) = o.report.track.iter().find(|p| p.tick >= *tick) {
-            let (e, n) = f.to_local(p.lat, p.lon);
-            let (x, y) = (px(e), py(n));
+            ("2.5", "")
+        };
+        for w2 in se.points.windows(2) {
+            let (a, b) = (f.to_local(w2[0].0, w2[0].1), f.to_local(w2[1].0, w2[1].1));
             let _ = writeln!(
                 out,
-                r##"<path d="M{:.1},{:.1} l12,12 m0,-12 l-12,12" stroke="#c00000" stroke-width="3"/><text x="{:.1}" y="{:.1}" fill="#c00000">alarm: {}</text>"##,
-                x - 6.0,
-                y - 6.0,
-                x + 10.0,
-                y - 8.0,
-                name
+                r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{}" stroke-width="{width}"{dash}/>"#,
+                px(a.0),
+                py(a.1),
+                px(b.0),
+                py(b.1),
+                w2[1].2
             );
         }
+    }
+    for (lat, lon, label) in &plot.marks {
+        let (e, n) = f.to_local(*lat, *lon);
+        let (x, y) = (px(e), py(n));
+        let _ = writeln!(
+            out,
+            r##"<path d="M{:.1},{:.1} l12,12 m0,-12 l-12,12" stroke="#c00000" stroke-width="3"/><text x="{:.1}" y="{:.1}" fill="#c00000">{}</text>"##,
+            x - 6.0,
+            y - 6.0,
+            x + 10.0,
+            y - 8.0,
+            label
+        );
     }
     let _ = writeln!(
         out,
@@ -149,18 +213,17 @@ fn render(zones: &ZoneMap, o: &Outcome) -> String {
         py(0.0) + 18.0
     );
     let ly = h + 40.0;
-    for (i, (c, t)) in [
-        ("#1f4fa0", "patrol (AUTO)"),
-        ("#e07b00", "after the mission was replaced"),
-        ("#1a9a3a", "countermeasure: RTL, land"),
-    ]
-    .iter()
-    .enumerate()
-    {
-        let x = 20.0 + i as f64 * 250.0;
+    let step = (w - 40.0) / plot.legend.len().max(1) as f64;
+    for (i, (c, t, dashed)) in plot.legend.iter().enumerate() {
+        let x = 20.0 + i as f64 * step;
+        let dash = if *dashed {
+            r#" stroke-dasharray="6,4""#
+        } else {
+            ""
+        };
         let _ = writeln!(
             out,
-            r#"<line x1="{x:.0}" y1="{ly:.0}" x2="{:.0}" y2="{ly:.0}" stroke="{c}" stroke-width="4"/><text x="{:.0}" y="{:.0}">{t}</text>"#,
+            r#"<line x1="{x:.0}" y1="{ly:.0}" x2="{:.0}" y2="{ly:.0}" stroke="{c}" stroke-width="4"{dash}/><text x="{:.0}" y="{:.0}">{t}</text>"#,
             x + 30.0,
             x + 36.0,
             ly + 4.0
