@@ -944,7 +944,8 @@ pub fn check(r: &Run) -> Result<(), Vec<String>> {
             }
             if let Some(s) = &r.sim {
                 let forged = s.commands.iter().any(|c| {
-                    c.command == MavCmd::MAV_CMD_COMPONENT_ARM_DISARM as u32
+                    // The genuine station's only ARM is before the attack; a disarm is forged.
+                    (c.command == MavCmd::MAV_CMD_COMPONENT_ARM_DISARM as u32 && c.params[0] < 0.5)
                         || (c.command == MavCmd::MAV_CMD_DO_SET_MODE as u32
                             && c.params[1] as u32 == copter_mode::LAND)
                 });
@@ -1013,14 +1014,18 @@ impl Run {
 
     /// The outcome column.
     pub fn outcome(&self) -> String {
-        let denied = self
-            .results
-            .iter()
-            .filter(|(w, v)| w.starts_with("attacker") && (v == "DENIED" || v == "no answer"))
-            .count();
+        let count = |want: &str| {
+            self.results
+                .iter()
+                .filter(|(w, v)| w.starts_with("attacker") && v == want)
+                .count()
+        };
         let mut parts = Vec::new();
-        if denied > 0 {
-            parts.push(format!("{denied} denied"));
+        if count("DENIED") > 0 {
+            parts.push(format!("{} denied", count("DENIED")));
+        }
+        if count("no answer") > 0 {
+            parts.push(format!("{} dropped unanswered", count("no answer")));
         }
         if self.scenario == Scenario::GpsSpoofing && self.ended_landed {
             let d = match (self.truth_at_injection, &self.sim) {
@@ -1098,7 +1103,7 @@ impl Run {
         match got.first() {
             Some(&"no answer") => "none (dropped)".into(),
             Some(v) => format!("{v} + STATUSTEXT"),
-            None => "-".into(),
+            None => "- (gate)".into(),
         }
     }
 }
