@@ -390,7 +390,7 @@ mod tests {
     use super::*;
     use crate::zones::ZoneMap;
     use uas_mavlink::telemetry::{
-        Battery, Gps, Mission, Position, Target, Telemetry, TelemetryEvent,
+        Battery, Component, Gps, GpsPosition, Mission, Position, Target, Telemetry, TelemetryEvent,
     };
 
     fn obs<'a>(
@@ -439,6 +439,12 @@ mod tests {
             "mode_alt_hold",
             "mode_smart_rtl",
             "battery_pct",
+            "battery_voltage_low",
+            "gps_position_ok",
+            "gps_velocity_ok",
+            "unknown_component",
+            "forged_frames",
+            "cpu_high",
         ] {
             assert!(all.iter().any(|s| s.name == want), "{want}");
         }
@@ -531,8 +537,59 @@ mod tests {
             navigating(&o) && !route_nofly(&o),
             "a target clear of the area"
         );
+        // The attack suite's signals.
+        let mut t = Telemetry::new(1);
+        t.armed = true;
+        let p = Position {
+            lat: -35.0,
+            lon: 149.0,
+            ground_speed: 10.0,
+            ..Position::default()
+        };
+        t.position = Some(p);
+        let gps = |dlat: f64, v: f64| GpsPosition {
+            lat: -35.0 + dlat,
+            lon: 149.0,
+            ground_speed: Some(v),
+            course_deg: None,
+        };
+        t.gps_position = Some(gps(0.00005, 9.0)); // 5.6 m, 1 m/s off: consistent
+        let o = obs(&t, &z, &[], &[]);
+        assert!(gps_position_ok(&o) && gps_velocity_ok(&o));
+        t.gps_position = Some(gps(0.0003, 15.0)); // 33 m, 5 m/s off
+        let o = obs(&t, &z, &[], &[]);
+        assert!(!gps_position_ok(&o) && !gps_velocity_ok(&o));
+        t.battery = Some(Battery {
+            voltage_v: 10.4,
+            current_a: None,
+            remaining_pct: Some(90),
+        });
+        t.load_pct = Some(85.0);
+        t.components.insert(
+            154,
+            Component {
+                mav_type: 26,
+                heartbeats: 1,
+                first_heard_armed: true,
+                replaced_armed: false,
+                last_heard: None,
+            },
+        );
+        let mut o = obs(&t, &z, &[], &[]);
+        assert!(
+            battery_voltage_low(&o) && !battery_low(&o),
+            "by voltage, not by percent"
+        );
+        assert!(cpu_high(&o) && unknown_component(&o) && !forged_frames(&o));
+        o.drops.unsigned = 2;
+        assert!(forged_frames(&o));
         let none = Telemetry::new(1);
         let o = obs(&none, &z, &[], &[]);
+        assert!(
+            gps_position_ok(&o) && gps_velocity_ok(&o),
+            "nothing to compare"
+        );
+        assert!(!battery_voltage_low(&o) && !cpu_high(&o) && !unknown_component(&o));
         assert_eq!(find("battery_pct").unwrap().eval(&o), 100);
         assert!(!battery_low(&o) && !gps_fix(&o) && !in_nofly(&o));
     }

@@ -95,7 +95,12 @@ impl GroundStation {
         system_id: u8,
         component_id: u8,
     ) -> Result<GroundStation, LinkError> {
-        Self::connect_with(ep, system_id, component_id, crate::link::LinkOptions::default())
+        Self::connect_with(
+            ep,
+            system_id,
+            component_id,
+            crate::link::LinkOptions::default(),
+        )
     }
 
     /// Connects like [`GroundStation::connect`] and signs every frame it sends with `key`

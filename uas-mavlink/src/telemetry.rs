@@ -479,6 +479,10 @@ mod tests {
         assert!(t.update(&gimbal, &hb(false, 0), now).is_empty());
         assert!(t.armed);
         assert_eq!(t.heartbeats, 3);
+        // ... but the gimbal is a component of the vehicle, first heard while armed.
+        let g = t.components[&154];
+        assert!(g.first_heard_armed && !g.replaced_armed && g.heartbeats == 1);
+        assert!(!t.components.contains_key(&1) && t.components.len() == 1);
     }
 
     #[test]
@@ -528,6 +532,23 @@ mod tests {
             now,
         );
         assert_eq!(t.gps.unwrap().fix_type, 3);
+        // No position in that GPS_RAW_INT's fields but a 3D fix: lat/lon 0, speed 0.
+        assert_eq!(t.gps_position.unwrap().ground_speed, Some(0.0));
+        t.update(
+            &AP,
+            &MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
+                fix_type: GpsFixType::GPS_FIX_TYPE_3D_FIX,
+                lat: -353632610,
+                lon: 1491652300,
+                vel: 512,
+                cog: u16::MAX,
+                ..Default::default()
+            }),
+            now,
+        );
+        let g = t.gps_position.unwrap();
+        assert!((g.lat + 35.363261).abs() < 1e-9 && g.ground_speed == Some(5.12));
+        assert_eq!(g.course_deg, None);
         let mc = |seq, total| {
             MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
                 seq,

@@ -901,23 +901,25 @@ impl Vehicle {
     /// as SITL adds them (`SIM_GPS.cpp`).
     fn gps_reading(&self) -> (f64, f64) {
         let (lat, lon) = self.cfg.home.to_geo(self.p.e, self.p.n);
-        (lat + self.faults.glitch_deg.0, lon + self.faults.glitch_deg.1)
+        (
+            lat + self.faults.glitch_deg.0,
+            lon + self.faults.glitch_deg.1,
+        )
     }
 
     /// The glitch as metres (east, north) at home.
     fn glitch_m(&self) -> (f64, f64) {
         let (lat0, lon0) = (self.cfg.home.lat, self.cfg.home.lon);
-        self.cfg
-            .home
-            .to_local(lat0 + self.faults.glitch_deg.0, lon0 + self.faults.glitch_deg.1)
+        self.cfg.home.to_local(
+            lat0 + self.faults.glitch_deg.0,
+            lon0 + self.faults.glitch_deg.1,
+        )
     }
 
     /// The battery voltage: SIM_BATT_VOLTAGE when set (SITL's multicopter keeps the voltage
     /// at that value, no sag), else a linear discharge from 12.6 V to 10.5 V over `battery_s`.
     fn voltage(&self) -> f64 {
-        self.faults
-            .battery_v
-            .unwrap_or(10.5 + 2.1 * self.battery)
+        self.faults.battery_v.unwrap_or(10.5 + 2.1 * self.battery)
     }
 
     /// EKF3's use of the GPS position, every physics step: a GPS position within the
@@ -1034,7 +1036,11 @@ impl Vehicle {
                 lat: (gps_lat * 1e7).round() as i32,
                 lon: (gps_lon * 1e7).round() as i32,
                 vel: (self.p.ve.hypot(self.p.vn) * 100.0).round() as u16,
-                cog: if self.p.ve.hypot(self.p.vn) > 0.2 { hdg } else { u16::MAX },
+                cog: if self.p.ve.hypot(self.p.vn) > 0.2 {
+                    hdg
+                } else {
+                    u16::MAX
+                },
                 alt: ((self.cfg.home_alt_msl + self.p.u) * 1000.0) as i32,
                 fix_type: if fix {
                     GpsFixType::GPS_FIX_TYPE_3D_FIX
