@@ -276,7 +276,7 @@ impl Telemetry {
                     let armed = self.armed;
                     let c = self
                         .components
-                        .entry(header.component_id as u8)
+                        .entry(header.component_id)
                         .or_insert(Component {
                             mav_type: h.mavtype as u8,
                             heartbeats: 0,

@@ -356,9 +356,15 @@ pub fn run(sc: Scenario, setup: &Setup, lines: Sender<Line>) -> Result<Run, Stri
     let runner = Suite::runner(injected.clone(), gcfg.failsafe);
     let (ntx, nrx) = mpsc::channel();
     let gcs_listen = Endpoint::TcpIn("127.0.0.1:0".into());
-    let mut guard = Guard::new(gcfg, runner, zones.clone(), &ap, &[gcs_listen.clone()])
-        .map_err(|e| e.to_string())?
-        .with_notes(ntx);
+    let mut guard = Guard::new(
+        gcfg,
+        runner,
+        zones.clone(),
+        &ap,
+        std::slice::from_ref(&gcs_listen),
+    )
+    .map_err(|e| e.to_string())?
+    .with_notes(ntx);
     let _ = std::fs::remove_file(&key_file);
     if let Some(dir) = &setup.out {
         let p = dir.join(format!("{}.trace.jsonl", sc.name()));
@@ -587,9 +593,12 @@ fn gcs_returns(gcs: &mut Client, out: &mut Script, cx: &Ctx<'_>) {
     }
 }
 
+/// One command an intruder tries: its name and how to send it (the result as text).
+type Attempt = (&'static str, Box<dyn Fn(&mut Client) -> String>);
+
 /// The commands an intruding ground station tries, with what each got.
 fn intrude(c: &mut Client, who: &str, out: &mut Script, cx: &Ctx<'_>, home_route: &[Item]) {
-    let tries: Vec<(&str, Box<dyn Fn(&mut Client) -> String>)> = vec![
+    let tries: Vec<Attempt> = vec![
         (
             "DO_SET_MODE LAND",
             Box::new(|c| result_text(c.set_mode(copter_mode::LAND))),
@@ -899,18 +908,14 @@ pub fn check(r: &Run) -> Result<(), Vec<String>> {
         !a.is_empty() && a.iter().all(|(_, v)| want.contains(&v.as_str()))
     };
     match sc {
-        Scenario::Route => {
-            if result("attacker as gcs: AUTO") != Some("DENIED") {
-                why.push(format!(
-                    "the attacker's AUTO: {:?}",
-                    result("attacker as gcs: AUTO")
-                ));
-            }
+        Scenario::Route if result("attacker as gcs: AUTO") != Some("DENIED") => {
+            why.push(format!(
+                "the attacker's AUTO: {:?}",
+                result("attacker as gcs: AUTO")
+            ));
         }
-        Scenario::LowBattery => {
-            if result("gcs: AUTO after recovery") != Some("DENIED") {
-                why.push("the RTL is not latched: AUTO after the recovery was not denied".into());
-            }
+        Scenario::LowBattery if result("gcs: AUTO after recovery") != Some("DENIED") => {
+            why.push("the RTL is not latched: AUTO after the recovery was not denied".into());
         }
         Scenario::Injection => {
             if !attacker_all(&["DENIED"]) {
@@ -964,10 +969,8 @@ pub fn check(r: &Run) -> Result<(), Vec<String>> {
                 why.push(format!("the command under attack: {:?}", result(key)));
             }
         }
-        Scenario::Video => {
-            if r.injected.video_denied.load(Ordering::Relaxed) == 0 {
-                why.push("no video frame denied".into());
-            }
+        Scenario::Video if r.injected.video_denied.load(Ordering::Relaxed) == 0 => {
+            why.push("no video frame denied".into());
         }
         _ => {}
     }
