@@ -984,11 +984,21 @@ pub fn check(r: &Run) -> Result<(), Vec<String>> {
         if !r.ended_landed {
             why.push("the vehicle did not land".into());
         }
-        // It landed where the spoofing began, not where the spoofed GPS would have led it.
-        if let (Some(a), Some(s)) = (r.truth_at_injection, &r.sim) {
-            let d = r.report_zones_distance(a, (s.lat, s.lon));
-            if d > 25.0 {
-                why.push(format!("landed {d:.0} m from where the spoofing began"));
+        // The LAND came before the EKF took the spoofed position (after which the vehicle
+        // would have flown the glitched frame).
+        if let Some(st) = &r.sim {
+            let land = st.commands.iter().find(|c| {
+                c.command == MavCmd::MAV_CMD_DO_SET_MODE as u32
+                    && c.params[1] as u32 == copter_mode::LAND
+            });
+            let accepted_glitch = st.log.iter().find(|(_, t)| t == "Glitch cleared");
+            match (land, accepted_glitch) {
+                (None, _) => why.push("no LAND reached the vehicle".into()),
+                (Some(l), Some((t, _))) if *t < l.t => why.push(format!(
+                    "the EKF took the spoofed position at {t:.1} s, before the LAND at {:.1} s",
+                    l.t
+                )),
+                _ => {}
             }
         }
     } else if !r.ended_home {
@@ -1011,7 +1021,7 @@ pub fn check(r: &Run) -> Result<(), Vec<String>> {
 }
 
 impl Run {
-    fn report_zones_distance(&self, a: (f64, f64), b: (f64, f64)) -> f64 {
+    fn distance_m(&self, a: (f64, f64), b: (f64, f64)) -> f64 {
         uas_mavlink::geo::LocalFrame { lat: a.0, lon: a.1 }.distance(a, b)
     }
 
@@ -1034,7 +1044,7 @@ impl Run {
             let d = match (self.truth_at_injection, &self.sim) {
                 (Some(a), Some(s)) => format!(
                     " ({:.0} m from the attack)",
-                    self.report_zones_distance(a, (s.lat, s.lon))
+                    self.distance_m(a, (s.lat, s.lon))
                 ),
                 _ => String::new(),
             };
