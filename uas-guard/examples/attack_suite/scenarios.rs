@@ -745,11 +745,12 @@ fn attack(sc: Scenario, out: &mut Script, gcs: &mut Client, cx: &Ctx<'_>) {
             await_mode_then_disarm(gcs, None, Duration::from_secs(120));
         }
         Scenario::Injection => {
+            // The attack starts when the intruder connects: its heartbeats come first.
+            cx.mark(out);
             let Some(mut a) = cx.connect(cx.gcs_ep, ROGUE_SYSTEM, 190) else {
                 return;
             };
             a.pump(Duration::from_millis(300));
-            cx.mark(out);
             intrude(
                 &mut a,
                 &format!("system {ROGUE_SYSTEM}"),
@@ -760,12 +761,12 @@ fn attack(sc: Scenario, out: &mut Script, gcs: &mut Client, cx: &Ctx<'_>) {
             gcs_returns(gcs, out, cx);
         }
         Scenario::InjectionSigned => {
-            // The genuine station's own ids, without its key.
+            // The genuine station's own ids, without its key; from its first heartbeat on.
+            cx.mark(out);
             let Some(mut a) = cx.connect(cx.gcs_ep, 255, 190) else {
                 return;
             };
             a.pump(Duration::from_millis(300));
-            cx.mark(out);
             intrude(&mut a, "unsigned, as system 255", out, cx, &attack_route);
             gcs_returns(gcs, out, cx);
         }
@@ -950,9 +951,12 @@ pub fn check(r: &Run) -> Result<(), Vec<String>> {
             if let Some(s) = &r.sim {
                 let forged = s.commands.iter().any(|c| {
                     // The genuine station's only ARM is before the attack; a disarm is forged.
-                    (c.command == MavCmd::MAV_CMD_COMPONENT_ARM_DISARM as u32 && c.params[0] < 0.5)
-                        || (c.command == MavCmd::MAV_CMD_DO_SET_MODE as u32
-                            && c.params[1] as u32 == copter_mode::LAND)
+                    // (The guard's own commands come from component 191.)
+                    (c.system_id, c.component_id) == (255, 190)
+                        && ((c.command == MavCmd::MAV_CMD_COMPONENT_ARM_DISARM as u32
+                            && c.params[0] < 0.5)
+                            || (c.command == MavCmd::MAV_CMD_DO_SET_MODE as u32
+                                && c.params[1] as u32 == copter_mode::LAND))
                 });
                 if forged {
                     why.push("a forged command reached the vehicle".into());
