@@ -30,6 +30,23 @@ pub const BATTERY_LOW_PCT: u8 = 20;
 /// in a position mode).
 pub const GPS_3D_FIX: u8 = 3;
 
+/// Below this battery voltage, volts, [`battery_voltage_low`] holds: ArduCopter's
+/// `BATT_LOW_VOLT` default (10.5 V), the level at which its own monitor says "Battery 1 is low".
+pub const BATTERY_LOW_V: f64 = 10.5;
+
+/// How far, metres, the GPS receiver's position (GPS_RAW_INT) may be from the autopilot's
+/// estimate (GLOBAL_POSITION_INT) before [`gps_position_ok`] fails: twice EKF3's own
+/// innovation gate of about 5 m, so that the receiver's lag (SITL: 100 ms, 1 m at 10 m/s) and
+/// the two messages' different send times never count.
+pub const GPS_POSITION_TOLERANCE_M: f64 = 10.0;
+
+/// How far, m/s, the GPS receiver's ground speed (GPS_RAW_INT `vel`) may be from the
+/// estimate's (GLOBAL_POSITION_INT `vx`, `vy`) before [`gps_velocity_ok`] fails.
+pub const GPS_SPEED_TOLERANCE_MS: f64 = 3.0;
+
+/// Above this processor load, percent (SYS_STATUS `load`), [`cpu_high`] holds.
+pub const CPU_HIGH_PCT: f64 = 80.0;
+
 /// The values a signal takes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
@@ -164,6 +181,60 @@ signals! {
                 .and_then(|b| b.remaining_pct)
                 .is_some_and(|p| p < BATTERY_LOW_PCT)
         }
+        /// The battery voltage is low: SYS_STATUS / BATTERY_STATUS voltage above 0 and below
+        /// `BATTERY_LOW_V` (10.5 V, ArduCopter's BATT_LOW_VOLT). On SITL the voltage is
+        /// `SIM_BATT_VOLTAGE` (the remaining percentage follows the drawn mAh, not the voltage).
+        battery_voltage_low(obs) {
+            obs.telemetry
+                .battery
+                .is_some_and(|b| b.voltage_v > 0.0 && b.voltage_v < BATTERY_LOW_V)
+        }
+        /// The GPS receiver's position agrees with the autopilot's estimate: GPS_RAW_INT
+        /// `lat`, `lon` within `GPS_POSITION_TOLERANCE_M` (10 m) of GLOBAL_POSITION_INT. A
+        /// glitched or spoofed receiver jumps or drifts away from the estimate, which the
+        /// EKF keeps on the IMU and the GPS velocity while it rejects the position. True
+        /// while either is missing.
+        gps_position_ok(obs) {
+            match (obs.telemetry.gps_position, obs.telemetry.position) {
+                (Some(g), Some(p)) => {
+                    let f = uas_mavlink::geo::LocalFrame { lat: p.lat, lon: p.lon };
+                    f.distance((g.lat, g.lon), (p.lat, p.lon)) <= GPS_POSITION_TOLERANCE_M
+                }
+                _ => true,
+            }
+        }
+        /// The GPS receiver's speed agrees with the estimate's: GPS_RAW_INT `vel` within
+        /// `GPS_SPEED_TOLERANCE_MS` (3 m/s) of the ground speed of GLOBAL_POSITION_INT. True
+        /// while either is missing.
+        gps_velocity_ok(obs) {
+            match (
+                obs.telemetry.gps_position.and_then(|g| g.ground_speed),
+                obs.telemetry.position,
+            ) {
+                (Some(v), Some(p)) => (v - p.ground_speed).abs() <= GPS_SPEED_TOLERANCE_MS,
+                _ => true,
+            }
+        }
+        /// A component of the vehicle's own system that was not there at arming: a HEARTBEAT
+        /// with the vehicle's system id from a component id other than the autopilot's (1)
+        /// first heard while armed, or one whose MAV_TYPE changed while armed (another device
+        /// under a known id). Holds from then on.
+        unknown_component(obs) {
+            obs.telemetry
+                .components
+                .values()
+                .any(|c| c.first_heard_armed || c.replaced_armed)
+        }
+        /// Frames that failed authentication on a ground-station link since the last tick:
+        /// the link policy dropped them unsigned, with a wrong signature, or replayed
+        /// (MAVLink 2 signing, `[guard.gcs] signing`).
+        forged_frames(obs) {
+            let d = &obs.drops;
+            d.unsigned + d.bad_signature + d.replayed > 0
+        }
+        /// The autopilot's processor load is high: SYS_STATUS `load` above `CPU_HIGH_PCT`
+        /// (80 %).
+        cpu_high(obs) { obs.telemetry.load_pct.is_some_and(|l| l > CPU_HIGH_PCT) }
         /// The mission changed under the vehicle in this tick: MISSION_CURRENT reports another
         /// item count (`total`) or `mission_id` than before (how a mission replaced over
         /// another link shows).
@@ -319,7 +390,7 @@ mod tests {
     use super::*;
     use crate::zones::ZoneMap;
     use uas_mavlink::telemetry::{
-        Battery, Gps, Mission, Position, Target, Telemetry, TelemetryEvent,
+        Battery, Component, Gps, GpsPosition, Mission, Position, Target, Telemetry, TelemetryEvent,
     };
 
     fn obs<'a>(
@@ -368,6 +439,12 @@ mod tests {
             "mode_alt_hold",
             "mode_smart_rtl",
             "battery_pct",
+            "battery_voltage_low",
+            "gps_position_ok",
+            "gps_velocity_ok",
+            "unknown_component",
+            "forged_frames",
+            "cpu_high",
         ] {
             assert!(all.iter().any(|s| s.name == want), "{want}");
         }
@@ -460,8 +537,59 @@ mod tests {
             navigating(&o) && !route_nofly(&o),
             "a target clear of the area"
         );
+        // The attack suite's signals.
+        let mut t = Telemetry::new(1);
+        t.armed = true;
+        let p = Position {
+            lat: -35.0,
+            lon: 149.0,
+            ground_speed: 10.0,
+            ..Position::default()
+        };
+        t.position = Some(p);
+        let gps = |dlat: f64, v: f64| GpsPosition {
+            lat: -35.0 + dlat,
+            lon: 149.0,
+            ground_speed: Some(v),
+            course_deg: None,
+        };
+        t.gps_position = Some(gps(0.00005, 9.0)); // 5.6 m, 1 m/s off: consistent
+        let o = obs(&t, &z, &[], &[]);
+        assert!(gps_position_ok(&o) && gps_velocity_ok(&o));
+        t.gps_position = Some(gps(0.0003, 15.0)); // 33 m, 5 m/s off
+        let o = obs(&t, &z, &[], &[]);
+        assert!(!gps_position_ok(&o) && !gps_velocity_ok(&o));
+        t.battery = Some(Battery {
+            voltage_v: 10.4,
+            current_a: None,
+            remaining_pct: Some(90),
+        });
+        t.load_pct = Some(85.0);
+        t.components.insert(
+            154,
+            Component {
+                mav_type: 26,
+                heartbeats: 1,
+                first_heard_armed: true,
+                replaced_armed: false,
+                last_heard: None,
+            },
+        );
+        let mut o = obs(&t, &z, &[], &[]);
+        assert!(
+            battery_voltage_low(&o) && !battery_low(&o),
+            "by voltage, not by percent"
+        );
+        assert!(cpu_high(&o) && unknown_component(&o) && !forged_frames(&o));
+        o.drops.unsigned = 2;
+        assert!(forged_frames(&o));
         let none = Telemetry::new(1);
         let o = obs(&none, &z, &[], &[]);
+        assert!(
+            gps_position_ok(&o) && gps_velocity_ok(&o),
+            "nothing to compare"
+        );
+        assert!(!battery_voltage_low(&o) && !cpu_high(&o) && !unknown_component(&o));
         assert_eq!(find("battery_pct").unwrap().eval(&o), 100);
         assert!(!battery_low(&o) && !gps_fix(&o) && !in_nofly(&o));
     }
