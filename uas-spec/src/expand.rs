@@ -19,7 +19,9 @@
 //! [`CACHE_MAX_BYTES`] bytes: a hit refreshes its entry's modification time, and each new
 //! entry evicts the least recently used ones beyond the limits (and temporary files left by
 //! interrupted writes), so a long-lived target directory does not fill up with the
-//! expansions of old spec versions.
+//! expansions of old spec versions. An entry ([`CacheEntry`]) holds the code as text and the
+//! warnings with their places as token positions in the input, mapped back onto the tokens
+//! of the invocation being expanded: a hit gives each warning at its clause, as a miss does.
 
 use crate::ast;
 use crate::check;
@@ -168,7 +170,7 @@ pub fn expand_with(input: TokenStream, opts: &ExpandOptions) -> Expansion {
     let hex = format!("{key:032x}");
     if opts.memo {
         if let Some(text) = memo().lock().ok().and_then(|m| m.get(&key).cloned()) {
-            if let Ok(tokens) = TokenStream::from_str(&text) {
+            if let Some(tokens) = CacheEntry::parse(&text).and_then(|e| e.tokens(&src.input)) {
                 return Expansion {
                     tokens,
                     cache: CacheUse::Memo,
@@ -179,7 +181,7 @@ pub fn expand_with(input: TokenStream, opts: &ExpandOptions) -> Expansion {
     let disk_path = opts.cache_dir.as_ref().map(|d| d.join(format!("{hex}.rs")));
     if let Some(p) = &disk_path {
         if let Ok(text) = std::fs::read_to_string(p) {
-            if let Ok(tokens) = TokenStream::from_str(&text) {
+            if let Some(tokens) = CacheEntry::parse(&text).and_then(|e| e.tokens(&src.input)) {
                 touch(p);
                 if opts.memo {
                     if let Ok(mut m) = memo().lock() {
@@ -193,14 +195,21 @@ pub fn expand_with(input: TokenStream, opts: &ExpandOptions) -> Expansion {
             }
         }
     }
-    let (tokens, ok) = src.synthesize();
-    if !ok {
+    let (diags, code) = src.synthesize();
+    if diags.iter().any(|d| d.is_error()) {
+        let mut tokens = emit::compile_errors(&diags);
+        tokens.extend(code);
         return Expansion {
             tokens,
             cache: CacheUse::Failed,
         };
     }
-    let text = tokens.to_string();
+    // The warnings go through the same mapping onto the input's tokens as on a cache hit, so
+    // a hit points where this expansion points.
+    let entry = CacheEntry::new(&diags, &src.input, code.to_string());
+    let mut tokens = entry.warning_tokens(&src.input);
+    tokens.extend(code);
+    let text = entry.text();
     if opts.memo {
         if let Ok(mut m) = memo().lock() {
             m.insert(key, text.clone());
@@ -355,6 +364,8 @@ struct Source {
     file: Option<(PathBuf, String, Span, String)>,
     /// The inline tokens.
     tokens: TokenStream,
+    /// The macro's whole input (flattened): where the warnings of a cached expansion point.
+    input: TokenStream,
 }
 
 impl Source {
@@ -370,7 +381,8 @@ impl Source {
             return Ok(Source {
                 key: format!("tokens\n{input}"),
                 file: None,
-                tokens: input,
+                tokens: input.clone(),
+                input,
             });
         }
         let TokenTree::Literal(lit) = &toks[2] else {
@@ -410,11 +422,12 @@ impl Source {
             key: format!("file\n{}\n{text}", path.display()),
             file: Some((path, text, span, rel)),
             tokens: TokenStream::new(),
+            input,
         })
     }
 
-    /// Runs the pipeline; `true` if there was no error.
-    fn synthesize(&self) -> (TokenStream, bool) {
+    /// Runs the pipeline: the diagnostics, and the code without them.
+    fn synthesize(&self) -> (Vec<Diagnostic>, TokenStream) {
         let parsed = match &self.file {
             Some((_, text, _, _)) => crate::parse::parse_str(text),
             None => crate::parse::parse_tokens(self.tokens.clone()),
@@ -436,8 +449,7 @@ impl Source {
                 };
             }
         }
-        let ok = !diags.iter().any(|d| d.is_error());
-        let mut out = emit::compile_errors(&diags);
+        let mut out = TokenStream::new();
         if let Some((path, _, _, _)) = &self.file {
             let p = Literal::string(&path.display().to_string());
             out.extend(quote!(
@@ -447,7 +459,208 @@ impl Source {
         for m in &machines {
             out.extend(emit::generate(m));
         }
-        (out, ok)
+        (diags, out)
+    }
+}
+
+/// The first line of a cache entry that has warnings; the rest of the line is their JSON.
+const WARNINGS_HEADER: &str = "// gr1 warnings: ";
+
+/// One cached expansion: the generated code as text, and its warnings with their places
+/// as positions in the macro's input rather than spans. A span does not survive the cache
+/// (parsed back from text, every token has the span of the text); a position in the input
+/// does, because the cache key is the input's token text, so a hit has an input with the
+/// same tokens in the same order, wherever it stands in the user's file. A hit maps each
+/// position back onto the current input's tokens: the warning points at the clause of
+/// this invocation, and its notes give this invocation's lines.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct CacheEntry {
+    /// The warnings, in order.
+    pub warnings: Vec<CachedWarning>,
+    /// The generated code (`TokenStream` text, every span `call_site`).
+    pub code: String,
+}
+
+/// A warning of a cached expansion.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct CachedWarning {
+    /// The message.
+    pub message: String,
+    /// Where it points: the first and last token (indices into [`input_tokens`]), `None`
+    /// for the whole call.
+    pub at: Option<(usize, usize)>,
+    /// The notes, each with the token it points at, if any.
+    pub notes: Vec<(String, NoteAt)>,
+}
+
+/// Where a note of a cached warning points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum NoteAt {
+    /// Nowhere in particular.
+    Nowhere,
+    /// A token of the input (an index into [`input_tokens`]).
+    Token(usize),
+    /// A line and column (1-based line, 0-based column) that is no token of the input.
+    Position(u32, u32),
+}
+
+/// Every token of a macro input in pre-order: each group, then its contents; the indices
+/// of [`CachedWarning`] count in this order.
+pub fn input_tokens(input: &TokenStream) -> Vec<TokenTree> {
+    fn walk(s: &TokenStream, out: &mut Vec<TokenTree>) {
+        for t in s.clone() {
+            out.push(t.clone());
+            if let TokenTree::Group(g) = &t {
+                walk(&g.stream(), out);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(input, &mut out);
+    out
+}
+
+/// Start and end (line, column) of every token of [`input_tokens`].
+fn token_places(input: &TokenStream) -> Vec<((usize, usize), (usize, usize))> {
+    input_tokens(input)
+        .iter()
+        .map(|t| {
+            let s = t.span();
+            let (a, b) = (s.start(), s.end());
+            ((a.line, a.column), (b.line, b.column))
+        })
+        .collect()
+}
+
+impl CacheEntry {
+    /// The entry of an expansion without errors: `diags` are its warnings, placed on the
+    /// tokens of `input` (the first token that starts where the warning starts, the last
+    /// that ends where it ends, preferring an exact token).
+    pub fn new(diags: &[Diagnostic], input: &TokenStream, code: String) -> CacheEntry {
+        let places = if diags.is_empty() {
+            Vec::new()
+        } else {
+            token_places(input)
+        };
+        let start_of = |line: u32, col: u32| {
+            let at = (line as usize, col as usize);
+            places.iter().position(|p| p.0 == at)
+        };
+        let warnings = diags
+            .iter()
+            .map(|d| {
+                let s = &d.span;
+                let at = if !s.is_known() {
+                    None
+                } else {
+                    let (a, b) = (
+                        (s.line as usize, s.col as usize),
+                        (s.end_line as usize, s.end_col as usize),
+                    );
+                    match places.iter().position(|p| *p == (a, b)) {
+                        Some(i) => Some((i, i)),
+                        None => start_of(s.line, s.col).map(|first| {
+                            let last = (first..places.len())
+                                .find(|&j| places[j].1 == b)
+                                .unwrap_or(first);
+                            (first, last)
+                        }),
+                    }
+                };
+                let notes = d
+                    .notes
+                    .iter()
+                    .map(|(note, at)| {
+                        let at = match at {
+                            Some(s) if s.is_known() => match start_of(s.line, s.col) {
+                                Some(i) => NoteAt::Token(i),
+                                None => NoteAt::Position(s.line, s.col),
+                            },
+                            _ => NoteAt::Nowhere,
+                        };
+                        (note.clone(), at)
+                    })
+                    .collect();
+                CachedWarning {
+                    message: d.message.clone(),
+                    at,
+                    notes,
+                }
+            })
+            .collect();
+        CacheEntry { warnings, code }
+    }
+
+    /// The entry as stored: a header line with the warnings (if any), then the code.
+    pub fn text(&self) -> String {
+        if self.warnings.is_empty() {
+            return self.code.clone();
+        }
+        let json = serde_json::to_string(&self.warnings).unwrap_or_else(|_| "[]".into());
+        format!("{WARNINGS_HEADER}{json}\n{}", self.code)
+    }
+
+    /// An entry read back from [`CacheEntry::text`] (`None` if it is not one).
+    pub fn parse(text: &str) -> Option<CacheEntry> {
+        match text.strip_prefix(WARNINGS_HEADER) {
+            None => Some(CacheEntry {
+                warnings: Vec::new(),
+                code: text.to_string(),
+            }),
+            Some(rest) => {
+                let (json, code) = rest.split_once('\n')?;
+                Some(CacheEntry {
+                    warnings: serde_json::from_str(json).ok()?,
+                    code: code.to_string(),
+                })
+            }
+        }
+    }
+
+    /// The compiler warnings at the tokens of `input`, the invocation being expanded.
+    pub fn warning_tokens(&self, input: &TokenStream) -> TokenStream {
+        let mut out = TokenStream::new();
+        if self.warnings.is_empty() {
+            return out;
+        }
+        let toks = input_tokens(input);
+        let span_of = |i: usize| toks.get(i).map(TokenTree::span);
+        for (k, w) in self.warnings.iter().enumerate() {
+            let span =
+                w.at.and_then(|(first, last)| {
+                    let a = span_of(first)?;
+                    Some(span_of(last).and_then(|b| a.join(b)).unwrap_or(a))
+                })
+                .unwrap_or_else(Span::call_site);
+            let mut msg = w.message.clone();
+            for (note, at) in &w.notes {
+                let place = match *at {
+                    NoteAt::Token(i) => span_of(i).map(|s| {
+                        let p = s.start();
+                        (p.line, p.column)
+                    }),
+                    NoteAt::Position(line, col) => Some((line as usize, col as usize)),
+                    NoteAt::Nowhere => None,
+                };
+                match place {
+                    Some((line, col)) => {
+                        msg.push_str(&format!("\nnote: {note} (line {line}:{})", col + 1))
+                    }
+                    None => msg.push_str(&format!("\nnote: {note}")),
+                }
+            }
+            out.extend(emit::warning_at(span, &msg, k));
+        }
+        out
+    }
+
+    /// The whole expansion for `input`: its warnings, then the code (`None` if the code
+    /// does not parse).
+    pub fn tokens(&self, input: &TokenStream) -> Option<TokenStream> {
+        let code = TokenStream::from_str(&self.code).ok()?;
+        let mut out = self.warning_tokens(input);
+        out.extend(code);
+        Some(out)
     }
 }
 

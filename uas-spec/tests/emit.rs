@@ -317,3 +317,91 @@ fn attribute_value_errors() {
         "machine M { env { #[sense(|t| t.armed)] #[sense(|t| t.armed)] x: bool } sys { y: bool } }";
     assert!(expand_text(twice).contains("`#[sense(..)]` is given twice"));
 }
+
+/// The span of the `k`-th gr1 warning of an expansion: its `__gr1_warning_k` name, as
+/// (line, column) of its start.
+fn warning_place(tokens: &TokenStream, k: usize) -> Option<(usize, usize)> {
+    let name = format!("__gr1_warning_{k}");
+    expand::input_tokens(tokens).iter().find_map(|t| match t {
+        proc_macro2::TokenTree::Ident(i) if *i == name => {
+            let s = i.span().start();
+            Some((s.line, s.column))
+        }
+        _ => None,
+    })
+}
+
+/// Where the first token `word` of `input` starts.
+fn token_place(input: &TokenStream, word: &str) -> (usize, usize) {
+    let t = expand::input_tokens(input)
+        .into_iter()
+        .find(|t| matches!(t, proc_macro2::TokenTree::Ident(i) if *i == word))
+        .unwrap_or_else(|| panic!("no `{word}` in the input"));
+    let s = t.span().start();
+    (s.line, s.column)
+}
+
+#[test]
+fn a_cache_hit_puts_the_warnings_where_a_miss_does() {
+    // A degenerate controller (never grants) and a vacuous win, whose warning has a note
+    // with a line; the second input is the same tokens further down and indented, as the
+    // same `gr1!` call moved in the user's file (the cache key is the token text).
+    let spec = "machine Idle { env { req: bool } sys { grant: bool } \
+        guarantee { only_on_request: always next(grant) -> next(req); } } \
+        machine Vacuous { env { req: bool } sys { grant: bool } \
+        assume { silent: always !next(req); asking: infinitely_often req; } \
+        guarantee { always next(grant) <-> next(req); } }";
+    let moved = format!(
+        "\n\n\n        {}",
+        spec.replace("} machine", "}\n\n    machine")
+    );
+    let dir = std::env::temp_dir().join(format!("uas-spec-cache-spans-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let disk = ExpandOptions {
+        cache_dir: Some(dir.clone()),
+        ..Default::default()
+    };
+    let memo = ExpandOptions {
+        memo: true,
+        ..Default::default()
+    };
+    let first_in = TokenStream::from_str(spec).unwrap();
+    let first = expand::expand_with(first_in.clone(), &disk);
+    assert_eq!(first.cache, CacheUse::Synthesized);
+    assert_eq!(
+        warning_place(&first.tokens, 0),
+        Some(token_place(&first_in, "grant")),
+        "a miss points at the output that never changes"
+    );
+    for (opts, want) in [
+        (&disk, CacheUse::Disk),
+        (&memo, CacheUse::Synthesized),
+        (&memo, CacheUse::Memo),
+    ] {
+        let input = TokenStream::from_str(&moved).unwrap();
+        let hit = expand::expand_with(input.clone(), opts);
+        assert_eq!(hit.cache, want);
+        assert_ne!(
+            token_place(&input, "grant"),
+            token_place(&first_in, "grant")
+        );
+        assert_eq!(
+            warning_place(&hit.tokens, 0),
+            Some(token_place(&input, "grant")),
+            "{want:?}: the warning points at this input's `grant`"
+        );
+        assert_eq!(
+            warning_place(&hit.tokens, 1),
+            Some(token_place(&input, "silent")),
+            "{want:?}: the vacuous-win warning points at this input's `silent`"
+        );
+        // The note's line is this input's line of `asking`.
+        let (line, col) = token_place(&input, "asking");
+        let text = hit.tokens.to_string();
+        assert!(
+            text.contains(&format!("`asking` is involved (line {line}:{})", col + 1)),
+            "{want:?}: {text}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
