@@ -1,4 +1,4 @@
-//! `vendor_fence`: flies the fence guard once and prints the timeline and the outcome.
+//! `vendor-fence`: flies the fence guard once and prints the timeline and the outcome.
 //!
 //! ```sh
 //! cargo run --release -p vendor-fence                                   # the built-in vehicle
@@ -15,7 +15,7 @@ use uas_mavlink::link::Endpoint;
 use uas_mavlink::telemetry::copter_mode;
 use vendor_fence::fly::{fly, Flight};
 
-const USAGE: &str = "usage: vendor_fence [--connect CONN] [--speedup X] [--battery-s S] \
+const USAGE: &str = "usage: vendor-fence [--connect CONN] [--speedup X] [--battery-s S] \
 [--limit S] [--trace FILE]
   --connect CONN  the autopilot (e.g. tcpout:127.0.0.1:5760) instead of the built-in vehicle
   --speedup X     simulated seconds per second of the built-in vehicle (default 10)
@@ -23,7 +23,8 @@ const USAGE: &str = "usage: vendor_fence [--connect CONN] [--speedup X] [--batte
   --limit S       give up after S seconds (default 600)
   --trace FILE    one JSON line per tick";
 
-fn parse(args: &[String]) -> Result<Flight, String> {
+/// The flight the arguments ask for; `None` for `--help`.
+fn parse(args: &[String]) -> Result<Option<Flight>, String> {
     let mut f = Flight::default();
     f.sim.speedup = 10.0;
     f.sim.gps_delay_s = 4.0;
@@ -38,7 +39,7 @@ fn parse(args: &[String]) -> Result<Flight, String> {
             "--battery-s" => f.sim.battery_s = number(value()?)?,
             "--limit" => f.limit = Duration::from_secs_f64(number(value()?)?),
             "--trace" => f.trace = Some(value()?.into()),
-            "-h" | "--help" => return Err(USAGE.into()),
+            "-h" | "--help" => return Ok(None),
             _ => return Err(format!("unknown argument `{a}`\n{USAGE}")),
         }
     }
@@ -46,13 +47,17 @@ fn parse(args: &[String]) -> Result<Flight, String> {
     if !positive(f.sim.speedup) || !positive(f.sim.battery_s) || f.limit.is_zero() {
         return Err("--speedup, --battery-s and --limit must be positive".into());
     }
-    Ok(f)
+    Ok(Some(f))
 }
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let flight = match parse(&args) {
-        Ok(f) => f,
+        Ok(Some(f)) => f,
+        Ok(None) => {
+            println!("{USAGE}");
+            return ExitCode::SUCCESS;
+        }
         Err(e) => {
             eprintln!("{e}");
             return ExitCode::from(2);
