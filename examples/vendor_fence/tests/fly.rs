@@ -1,11 +1,13 @@
 //! The fence guard flown on the built-in simulated vehicle (127.0.0.1 only): the low-battery
-//! alarm and its RTL, and the fence breach and its RTL, each to a landing at home.
+//! alarm and its RTL, and the fence breach and its RTL (that one with the vehicle at
+//! `connect`, as `--connect` runs), each to a landing at home.
 
 use std::path::PathBuf;
 use std::time::Duration;
 
 use uas_guard::serde_json::Value;
 use uas_mavlink::telemetry::copter_mode;
+use uas_sim::{SimConfig, SimHandle, SimState};
 use vendor_fence::fly::{fly, Flight, Outcome};
 use vendor_fence::LOW_BATTERY;
 
@@ -39,8 +41,9 @@ fn tick(lines: &[Value], n: u64) -> &Value {
 }
 
 /// The vehicle flew, no failsafe tripped, and it ended disarmed and landed at home in RTL;
-/// the simulated vehicle received the guard's DO_SET_MODE RTL (system 1, component 191).
-fn assert_home_by_rtl(o: &Outcome) {
+/// the simulated vehicle (`sim`, its state at the end) received the guard's DO_SET_MODE RTL
+/// (system 1, component 191).
+fn assert_home_by_rtl(o: &Outcome, sim: &SimState) {
     assert!(
         o.flown,
         "the ground station flew the mission: {:?}",
@@ -48,7 +51,6 @@ fn assert_home_by_rtl(o: &Outcome) {
     );
     assert_eq!(o.report.failsafe, None);
     assert!(o.ended_home, "disarmed at home: {:?}", o.report.telemetry);
-    let sim = o.sim.as_ref().expect("the built-in vehicle");
     assert!(!sim.armed && sim.landed, "{sim:?}");
     assert_eq!(sim.mode, copter_mode::RTL);
     assert!(
@@ -68,7 +70,7 @@ fn low_battery_raises_the_alarm_once_and_returns_home() {
     f.sim.battery_s = 200.0;
     let o = fly(&f, None).unwrap();
     let lines = ticks(&trace);
-    assert_home_by_rtl(&o);
+    assert_home_by_rtl(&o, o.sim.as_ref().expect("the built-in vehicle"));
     let r = &o.report;
     let [(alarm_tick, name)] = &r.alarms[..] else {
         panic!("one alarm: {:?}", r.alarms);
@@ -104,9 +106,19 @@ fn leaving_the_fence_commands_rtl_without_an_alarm() {
     let (mut f, trace) = flight("fence");
     // The second waypoint is 100 m outside the fence (150 m around home).
     f.route = vec![(60.0, 60.0), (250.0, 0.0)];
+    // The vehicle at `connect`, as an autopilot is: the path of `--connect`.
+    let vehicle = SimHandle::spawn(SimConfig {
+        listen: vec!["127.0.0.1:0".into()],
+        ..f.sim.clone()
+    })
+    .unwrap();
+    f.connect = vehicle.endpoint(0);
     let o = fly(&f, None).unwrap();
+    assert!(o.sim.is_none(), "no vehicle of its own with `connect`");
     let lines = ticks(&trace);
-    assert_home_by_rtl(&o);
+    let state = vehicle.state();
+    vehicle.stop();
+    assert_home_by_rtl(&o, &state);
     let r = &o.report;
     assert_eq!(r.alarms, []);
     let first = r.mode_commands.first().expect("a mode command");
