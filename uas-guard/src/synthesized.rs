@@ -2,7 +2,7 @@
 //! command line is `uas-spec run`): no Rust to write for a spec to run on the
 //! [`Guard`](crate::guard::Guard).
 //!
-//! 1. [`load`] reads a spec file (`.gr1`, `.structuredslugs`, `.spectra`) and checks it;
+//! 1. [`load()`] reads a spec file (`.gr1`, `.structuredslugs`, `.spectra`) and checks it;
 //! 2. [`SpecRun::setup`] picks one machine, or a monitor and an actuator, synthesizes each
 //!    ([`SpecMachine`]: the engine's strategy as a `uas-table` table, evaluated by the same
 //!    code as a `gr1!` machine's), binds every input and the chosen outputs:
@@ -97,7 +97,7 @@ pub fn load(path: &Path, format: Option<Format>) -> Result<SpecFile, SetupError>
     from_source(&text, format, &shown, Some(path))
 }
 
-/// [`load`] for source text (`path`, if given, for Spectra's `import`).
+/// [`load()`] for source text (`path`, if given, for Spectra's `import`).
 pub fn from_source(
     text: &str,
     format: Format,
@@ -806,6 +806,44 @@ impl SpecRun {
     /// The outputs with a countermeasure.
     pub fn outputs(&self) -> &[OutputBinding] {
         &self.outputs
+    }
+
+    /// The bindings as JSON: per machine (`role`: `machine`, `monitor` or `actuator`), each
+    /// input with its source and each output with its countermeasure (`null`: traced only).
+    pub fn bindings_json(&self) -> Value {
+        let pair = self.machines.len() == 2;
+        let list: Vec<Value> = self
+            .machines
+            .iter()
+            .enumerate()
+            .map(|(k, m)| {
+                let inputs: Map<String, Value> = self.inputs[k]
+                    .iter()
+                    .map(|b| (b.name.clone(), Value::String(b.shown.clone())))
+                    .collect();
+                let outputs: Map<String, Value> = m
+                    .vars
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, v)| v.owner == Owner::Sys && !v.hidden)
+                    .map(|(v, var)| {
+                        let cm = self
+                            .outputs
+                            .iter()
+                            .find(|b| b.machine == k && b.var == v)
+                            .map_or(Value::Null, |b| Value::String(b.countermeasure.to_string()));
+                        (var.name.clone(), cm)
+                    })
+                    .collect();
+                serde_json::json!({
+                    "machine": m.name,
+                    "role": if !pair { "machine" } else if k == 0 { "monitor" } else { "actuator" },
+                    "inputs": inputs,
+                    "outputs": outputs,
+                })
+            })
+            .collect();
+        Value::Array(list)
     }
 
     /// The bindings as text: one line per input and per output.
