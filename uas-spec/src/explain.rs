@@ -15,7 +15,10 @@
 //! unrealizable. Their counterpart is [`assumption_core`]: for a realizable spec, the minimal
 //! set of assumptions the controller needs.
 
+mod conflict;
 mod ddmin;
+mod pick;
+mod table;
 
 pub mod counter;
 pub mod degenerate;
@@ -23,17 +26,19 @@ pub mod sanity;
 
 use crate::core::{ClauseKind, InitSemantics, Owner, Spec, VarId};
 use crate::diag::Diagnostic;
-use crate::encode::{ClauseBdds, EncodeOptions, Game, OrderChoice, Relation};
+use crate::encode::{ClauseBdds, EncodeOptions, Game, OrderChoice};
 use crate::solve::{Solution, SolveOptions, Solver};
 use crate::EngineError;
-use biodivine_lib_bdd::{Bdd, BddVariable};
+use conflict::{blocking_clauses, clause_names_or, Step};
 use counter::{CounterStrategy, Play, PlayEnd};
 use std::collections::HashMap;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+pub use conflict::{is_state_invariant, state_invariant};
 pub use ddmin::ddmin;
+pub use table::{plain_value, play_table, render_table};
 
 /// Settings of the explanation.
 #[derive(Clone, Debug)]
@@ -803,373 +808,10 @@ impl UnrealizableCore {
     }
 }
 
-fn loop_start(p: &Play) -> Option<usize> {
-    match p.end {
-        PlayEnd::Loop { start, .. } => Some(start),
-        _ => None,
-    }
-}
-
-/// A value as the user writes it in a table: `true`, `3`, `P2` (the variant alone).
-pub fn plain_value(spec: &Spec, v: usize, value: i64) -> String {
-    let s = spec.format_value(v, value);
-    match s.rsplit_once("::") {
-        Some((_, variant)) => variant.to_string(),
-        None => s,
-    }
-}
-
 fn json_value(spec: &Spec, v: usize, value: i64) -> serde_json::Value {
     match spec.vars[v].domain {
         crate::core::Domain::Bool => serde_json::Value::Bool(value != 0),
         crate::core::Domain::Int { .. } => serde_json::Value::from(value),
         crate::core::Domain::Enum(_) => serde_json::Value::from(plain_value(spec, v, value)),
     }
-}
-
-/// The play's table: its steps, and a dead end as a last row with the environment's move and
-/// `-` for every output (no output is legal there).
-pub fn play_table(spec: &Spec, play: &Play) -> String {
-    match &play.end {
-        PlayEnd::DeadEnd { env } | PlayEnd::NoInitialOutput { env, .. } => {
-            table(spec, &play.steps, None, Some(env))
-        }
-        _ => table(spec, &play.steps, loop_start(play), None),
-    }
-}
-
-/// The steps of a play as a table: `step | env values | sys values`, generated variables left
-/// out, the first step of a loop marked with `>`.
-pub fn render_table(spec: &Spec, steps: &[Vec<i64>], loop_start: Option<usize>) -> String {
-    table(spec, steps, loop_start, None)
-}
-
-/// [`render_table`], with a dead end's row after the steps when `dead_end` gives the
-/// environment's move into it.
-fn table(
-    spec: &Spec,
-    steps: &[Vec<i64>],
-    loop_start: Option<usize>,
-    dead_end: Option<&[i64]>,
-) -> String {
-    let shown: Vec<usize> = spec
-        .vars_of(Owner::Env)
-        .chain(spec.vars_of(Owner::Sys))
-        .filter(|(_, v)| !v.name.starts_with("__"))
-        .map(|(i, _)| i)
-        .collect();
-    let n_env = shown
-        .iter()
-        .filter(|&&v| spec.vars[v].owner == Owner::Env)
-        .count();
-    let mut cells: Vec<Vec<String>> = steps
-        .iter()
-        .map(|vals| {
-            shown
-                .iter()
-                .map(|&v| plain_value(spec, v, vals[v]))
-                .collect()
-        })
-        .collect();
-    if let Some(env) = dead_end {
-        cells.push(
-            shown
-                .iter()
-                .map(|&v| match spec.vars[v].owner {
-                    Owner::Env => plain_value(spec, v, env[v]),
-                    Owner::Sys => "-".to_string(),
-                })
-                .collect(),
-        );
-    }
-    let widths: Vec<usize> = shown
-        .iter()
-        .enumerate()
-        .map(|(k, &v)| {
-            cells
-                .iter()
-                .map(|r| r[k].len())
-                .chain([spec.vars[v].name.len()])
-                .max()
-                .unwrap_or(1)
-        })
-        .collect();
-    let row = |label: String, items: Vec<String>| -> String {
-        let mut s = format!("  {label:>6} |");
-        for (k, it) in items.iter().enumerate() {
-            if k == n_env {
-                s.push_str(" |");
-            }
-            s.push_str(&format!(" {:<w$}", it, w = widths[k]));
-        }
-        if n_env == items.len() {
-            s.push_str(" |");
-        }
-        s.trim_end().to_string() + "\n"
-    };
-    let mut out = row(
-        "step".into(),
-        shown.iter().map(|&v| spec.vars[v].name.clone()).collect(),
-    );
-    for (t, r) in cells.into_iter().enumerate() {
-        let label = if loop_start == Some(t) {
-            format!("> {t}")
-        } else {
-            t.to_string()
-        };
-        out.push_str(&row(label, r));
-    }
-    out
-}
-
-// ---- helpers shared by the submodules ------------------------------------------------------
-
-/// A minimal set of the clauses of `kind` with `keep(i)` that no values satisfy under the
-/// partial assignment `fixed` (empty if even all of them are satisfiable). Generated clauses
-/// of that kind and `extra` (domain constraints) always count and are not reported.
-pub(crate) fn conflict_clauses(
-    spec: &Spec,
-    bank: &ClauseBdds,
-    keep: &dyn Fn(usize) -> bool,
-    kind: ClauseKind,
-    fixed: &[(BddVariable, bool)],
-    extra: Bdd,
-) -> Vec<usize> {
-    let mut base = extra.restrict(fixed);
-    for (i, c) in spec.clauses.iter().enumerate() {
-        if keep(i) && c.kind == kind && c.generated {
-            base = base.and(&bank.clauses[i].restrict(fixed));
-        }
-    }
-    let cands: Vec<usize> = (0..spec.clauses.len())
-        .filter(|&i| keep(i) && spec.clauses[i].kind == kind && !spec.clauses[i].generated)
-        .collect();
-    let restricted: HashMap<usize, Bdd> = cands
-        .iter()
-        .map(|&i| (i, bank.clauses[i].restrict(fixed)))
-        .collect();
-    unsat_core(&base, &cands, |i| &restricted[&i])
-}
-
-/// Whether clause `i` is a *state invariant*: a safety guarantee that reads only the current
-/// state (`always battery == 0 -> mode == Mode::Land`). The transition relation checks such a
-/// clause one step late (on the state it leaves), so a step's output must satisfy it at that
-/// very step to be a legal move: at step 0 with the initial guarantees, later with the safety
-/// guarantees from the step before.
-pub fn is_state_invariant(spec: &Spec, i: usize) -> bool {
-    let c = &spec.clauses[i];
-    c.kind == ClauseKind::SysSafety && !c.expr.mentions_next()
-}
-
-/// The conjunction of the state invariants ([`is_state_invariant`]) with `keep(i)`: the
-/// states whose outputs are legal where they are.
-pub fn state_invariant(spec: &Spec, bank: &ClauseBdds, keep: &dyn Fn(usize) -> bool) -> Bdd {
-    let mut inv = bank.domain(Owner::Sys, false);
-    for i in 0..spec.clauses.len() {
-        if keep(i) && is_state_invariant(spec, i) {
-            inv = inv.and(&bank.clauses[i]);
-        }
-    }
-    inv
-}
-
-/// A step at which the system may have no legal output.
-#[derive(Clone, Copy, Debug)]
-pub(crate) enum Step<'a> {
-    /// Step 0: the initial input `env` (the env entries), and the initial output when it was
-    /// fixed before the input (`exists_forall`, `all`).
-    Initial {
-        /// The initial input.
-        env: &'a [i64],
-        /// The fixed initial output, if any.
-        committed: Option<&'a [i64]>,
-    },
-    /// A later step: the state before and the environment's move (its env entries).
-    Next {
-        /// The state before.
-        prev: &'a [i64],
-        /// The environment's move.
-        env: &'a [i64],
-    },
-}
-
-/// A minimal set of the guarantees with `keep(i)` that leaves no legal output at `step`: at
-/// step 0 the initial guarantees and the state invariants under the initial input, later the
-/// safety guarantees from the state before together with the state invariants at the new
-/// state. Empty if some output is legal. Generated clauses and the domain constraints always
-/// count and are not reported.
-pub(crate) fn blocking_clauses(
-    spec: &Spec,
-    g: &Game,
-    bank: &ClauseBdds,
-    keep: &dyn Fn(usize) -> bool,
-    step: Step<'_>,
-) -> Vec<usize> {
-    let mut base;
-    let mut cands = Vec::new();
-    let mut bdds: HashMap<usize, Bdd> = HashMap::new();
-    match step {
-        Step::Initial { env, committed } => {
-            let mut fixed = assignment(g, spec, env, false, Some(Owner::Env));
-            if let Some(y) = committed {
-                fixed.extend(assignment(g, spec, y, false, Some(Owner::Sys)));
-            }
-            base = bank.domain(Owner::Sys, false).restrict(&fixed);
-            for (i, c) in spec.clauses.iter().enumerate() {
-                if !keep(i) || !(c.kind == ClauseKind::SysInit || is_state_invariant(spec, i)) {
-                    continue;
-                }
-                let b = bank.clauses[i].restrict(&fixed);
-                if c.generated {
-                    base = base.and(&b);
-                } else {
-                    cands.push(i);
-                    bdds.insert(i, b);
-                }
-            }
-        }
-        Step::Next { prev, env } => {
-            let mut fixed = assignment(g, spec, prev, false, None);
-            let moved = assignment(g, spec, env, true, Some(Owner::Env));
-            fixed.extend(moved.iter().copied());
-            base = bank.domain(Owner::Sys, true).restrict(&fixed);
-            for (i, c) in spec.clauses.iter().enumerate() {
-                if !keep(i) || c.kind != ClauseKind::SysSafety {
-                    continue;
-                }
-                // A state invariant holds at `prev` (a legal step); at the new state it reads
-                // the primed copy.
-                let b = if is_state_invariant(spec, i) {
-                    g.prime(&bank.clauses[i]).restrict(&moved)
-                } else {
-                    bank.clauses[i].restrict(&fixed)
-                };
-                if c.generated {
-                    base = base.and(&b);
-                } else {
-                    cands.push(i);
-                    bdds.insert(i, b);
-                }
-            }
-        }
-    }
-    unsat_core(&base, &cands, |i| &bdds[&i])
-}
-
-/// A minimal subset of `cands` (sorted) whose BDDs, conjoined with `base`, are empty; empty
-/// if even all of them together are satisfiable.
-pub(crate) fn unsat_core<'b>(
-    base: &Bdd,
-    cands: &[usize],
-    bdd: impl Fn(usize) -> &'b Bdd,
-) -> Vec<usize> {
-    let conflict = |s: &[usize]| {
-        let mut acc = base.clone();
-        for &i in s {
-            acc = acc.and(bdd(i));
-            if acc.is_false() {
-                return true;
-            }
-        }
-        acc.is_false()
-    };
-    if !conflict(cands) {
-        return Vec::new();
-    }
-    let mut found = ddmin::<()>(cands, |s| Ok(conflict(s))).unwrap_or_default();
-    found.sort_unstable();
-    found
-}
-
-/// `` `a`, `b` `` for the clauses `is`, or `otherwise` when there are none.
-pub(crate) fn clause_names_or(spec: &Spec, is: &[usize], otherwise: &str) -> String {
-    if is.is_empty() {
-        return otherwise.to_string();
-    }
-    is.iter()
-        .map(|&i| format!("`{}`", spec.clauses[i].display_name()))
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
-/// The BDD literals that fix the variables of `owner` (all if `None`) to `vals`.
-pub(crate) fn assignment(
-    g: &Game,
-    spec: &Spec,
-    vals: &[i64],
-    primed: bool,
-    owner: Option<Owner>,
-) -> Vec<(BddVariable, bool)> {
-    let mut a = Vec::new();
-    for (v, var) in spec.vars.iter().enumerate() {
-        if owner.is_some_and(|o| o != var.owner) {
-            continue;
-        }
-        a.extend(g.encode_value(v, primed, vals[v]));
-    }
-    a
-}
-
-/// The conjunction of a relation's clusters under a partial assignment.
-pub(crate) fn restrict_relation(g: &Game, rel: &Relation, a: &[(BddVariable, bool)]) -> Bdd {
-    let mut acc = g.vars.mk_true();
-    for c in &rel.clusters {
-        if acc.is_false() {
-            break;
-        }
-        acc = acc.and(&c.bdd.restrict(a));
-    }
-    acc
-}
-
-/// A preference applied before picking values: avoid a set when possible.
-pub(crate) enum Prefer {
-    /// Prefer values outside this set.
-    Avoid(Bdd),
-}
-
-/// Picks values of `owner`'s variables (current or next copy) from `set`: first narrow the
-/// set by the preferences that leave it non-empty, then, variable by variable, keep the value
-/// in `prefer` when the set allows it. Returns `prefer` with the owner's entries replaced, or
-/// `None` if `set` is empty.
-pub(crate) fn pick_close(
-    g: &Game,
-    spec: &Spec,
-    set: &Bdd,
-    owner: Owner,
-    primed: bool,
-    prefer: &[i64],
-    prefs: &[Prefer],
-) -> Option<Vec<i64>> {
-    let mut acc = set.clone();
-    if acc.is_false() {
-        return None;
-    }
-    for p in prefs {
-        match p {
-            Prefer::Avoid(b) => {
-                let t = acc.and_not(b);
-                if !t.is_false() {
-                    acc = t;
-                }
-            }
-        }
-    }
-    let mut out = prefer.to_vec();
-    for (v, var) in spec.vars.iter().enumerate() {
-        if var.owner != owner {
-            continue;
-        }
-        let keep = g.encode_value(v, primed, prefer[v]);
-        let t = acc.restrict(&keep);
-        if !t.is_false() {
-            acc = t;
-            continue;
-        }
-        let w = acc.sat_witness()?;
-        let val = g.decode(v, primed, &w);
-        out[v] = val;
-        acc = acc.restrict(&g.encode_value(v, primed, val));
-    }
-    Some(out)
 }

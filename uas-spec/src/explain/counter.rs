@@ -18,7 +18,7 @@
 //! where the system has no legal move is in `Cex ∅`. The tests check that `W̄` is exactly the
 //! complement of the system's winning region.
 
-use super::{assignment, pick_close, restrict_relation, Prefer};
+use super::pick::{assignment, pick_close, restrict_relation, Prefer};
 use crate::core::{InitSemantics, Owner, Spec};
 use crate::encode::Game;
 use crate::solve::SolveError;
@@ -189,7 +189,7 @@ impl<'g> CounterStrategy<'g> {
     /// (the initial guarantees at step 0) and `invariant` at its own step: the conjunction of
     /// the safety guarantees that read only the current state (`always battery == 0 -> mode
     /// == Mode::Land`), which the transition relation checks one step late (see
-    /// [`state_invariant`](super::state_invariant)). Delaying the environment most means: stay
+    /// [`state_invariant`](super::conflict::state_invariant)). Delaying the environment most means: stay
     /// at the highest level of its fixpoint, then out of the liveness assumption it works
     /// towards, then at the highest ring, and last, out of the states after which the
     /// environment has a move that leaves no legal output. Where no output is legal the play

@@ -22,8 +22,9 @@
 //! it must stay realizable (if it does not, the message says so). `#[gr1(allow =
 //! "degenerate")]` (or one kind) turns the warnings off.
 
+use super::pick::{assignment, pick_close, restrict_relation};
 use super::sanity::{format_values, Finding};
-use super::{pick_close, plain_value};
+use super::table::plain_value;
 use crate::core::{ClauseKind, Domain, Expr, Owner, Spec, VarId};
 use crate::diag::Severity;
 use crate::encode::{Cluster, Game};
@@ -115,7 +116,7 @@ pub fn degenerate_controller(
         .collect();
     let start = pick_close(&g, spec, &ctrl.init, Owner::Env, false, &lo, &[])
         .and_then(|x| {
-            let xa = super::assignment(&g, spec, &x, false, Some(Owner::Env));
+            let xa = assignment(&g, spec, &x, false, Some(Owner::Env));
             pick_close(
                 &g,
                 spec,
@@ -279,20 +280,20 @@ impl Analysis<'_> {
         let Some(env) = pick_close(g, spec, at, Owner::Env, false, &self.start, &[]) else {
             return Ok(None);
         };
-        let ea = super::assignment(g, spec, &env, false, Some(Owner::Env));
+        let ea = assignment(g, spec, &env, false, Some(Owner::Env));
         let Some(state) = pick_close(g, spec, &at.restrict(&ea), Owner::Sys, false, &env, &[])
         else {
             return Ok(None);
         };
-        let sa = super::assignment(g, spec, &state, false, None);
+        let sa = assignment(g, spec, &state, false, None);
         let Some(input) = pick_close(g, spec, &at.restrict(&sa), Owner::Env, true, &state, &[])
         else {
             return Ok(None);
         };
         let kept = state[v];
         // The other value: the least legal winning move after that input.
-        let xa = super::assignment(g, spec, &input, true, Some(Owner::Env));
-        let moves = super::restrict_relation(g, &g.sys_trans, &sa)
+        let xa = assignment(g, spec, &input, true, Some(Owner::Env));
+        let moves = restrict_relation(g, &g.sys_trans, &sa)
             .and(&g.prime(&self.sol.winning.and(&others(kept))))
             .restrict(&xa);
         let Some(next) = pick_close(g, spec, &moves, Owner::Sys, true, &input, &[]) else {

@@ -30,11 +30,12 @@
 //!   of meeting its guarantees; reported for the assumptions as a whole and for each liveness
 //!   assumption and the safety assumptions separately (`falsifiable_assumption`).
 
-use super::counter::{CounterStrategy, PlayEnd};
-use super::{
-    assignment, blocking_clauses, clause_names_or, conflict_clauses, pick_close, plain_value,
-    play_table, state_invariant, unsat_core, Step,
+use super::conflict::{
+    blocking_clauses, clause_names_or, conflict_clauses, state_invariant, unsat_core, Step,
 };
+use super::counter::{CounterStrategy, PlayEnd};
+use super::pick::{assignment, pick_close, restrict_relation};
+use super::table::{plain_value, play_table};
 use crate::core::{ClauseKind, InitSemantics, Owner, Spec};
 use crate::diag::{Diagnostic, Severity, Span};
 use crate::encode::{ClauseBdds, Game};
@@ -399,8 +400,8 @@ impl<'a> Context<'a> {
             let dead_reach = dead.and(&reach);
             if let Some(s) = self.state_in(&dead_reach) {
                 let sa = assignment(g, spec, &s, false, None);
-                let moves = crate::explain::restrict_relation(g, &g.env_trans, &sa)
-                    .and_not(&sys_moves.restrict(&sa));
+                let moves =
+                    restrict_relation(g, &g.env_trans, &sa).and_not(&sys_moves.restrict(&sa));
                 if let Some(x) = pick_close(g, spec, &moves, Owner::Env, true, &s, &[]) {
                     let mut fixed = sa.clone();
                     fixed.extend(assignment(g, spec, &x, true, Some(Owner::Env)));
