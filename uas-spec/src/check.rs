@@ -19,6 +19,14 @@ use crate::diag::{Diagnostic, Diagnostics, Span};
 use std::collections::{HashMap, HashSet};
 
 mod arrays;
+mod checker;
+mod consts;
+
+use checker::{
+    is_constant, measure, ty_of_domain, Arr, Binding, Checker, Ctx, Define, Param, Scope, Ty,
+    CLAUSE_NODES, MAX_EXPANSION_DEPTH, MAX_EXPANSION_NODES,
+};
+use consts::{eval_const, eval_const_decl, quiet_const, ConstVal};
 
 /// A checked `connect`: the output `from_var` of machine `from` feeds the input `to_var` of
 /// machine `to` (indices into [`Checked::specs`] and their [`Spec::vars`]).
@@ -269,244 +277,6 @@ pub fn check_str(text: &str) -> Result<Checked, Diagnostics> {
     check_file(&crate::parse::parse_str(text)?)
 }
 
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum ConstVal {
-    Int(i64),
-    Bool(bool),
-}
-
-fn eval_const_decl(
-    c: &ast::ConstDecl,
-    env: &HashMap<String, (ConstVal, Span)>,
-    diags: &mut Vec<Diagnostic>,
-) -> Option<ConstVal> {
-    let v = eval_const(&c.value, env, diags)?;
-    match (c.ty.as_ref().map(|t| t.name.as_str()), v) {
-        (None, v) => Some(v),
-        (Some("bool"), ConstVal::Bool(_)) => Some(v),
-        (
-            Some(
-                t @ ("u8" | "u16" | "u32" | "u64" | "usize" | "i8" | "i16" | "i32" | "i64"
-                | "isize"),
-            ),
-            ConstVal::Int(i),
-        ) => {
-            let (lo, hi): (i128, i128) = match t {
-                "u8" => (0, u8::MAX as i128),
-                "u16" => (0, u16::MAX as i128),
-                "u32" => (0, u32::MAX as i128),
-                "u64" | "usize" => (0, u64::MAX as i128),
-                "i8" => (i8::MIN as i128, i8::MAX as i128),
-                "i16" => (i16::MIN as i128, i16::MAX as i128),
-                "i32" => (i32::MIN as i128, i32::MAX as i128),
-                _ => (i64::MIN as i128, i64::MAX as i128),
-            };
-            if (i as i128) < lo || (i as i128) > hi {
-                diags.push(Diagnostic::error(
-                    c.value.span,
-                    format!(
-                        "the value {i} of `{}` does not fit its type `{t}`",
-                        c.name.name
-                    ),
-                ));
-                None
-            } else {
-                Some(v)
-            }
-        }
-        (Some(t), _)
-            if ![
-                "bool", "u8", "u16", "u32", "u64", "usize", "i8", "i16", "i32", "i64", "isize",
-            ]
-            .contains(&t) =>
-        {
-            diags.push(Diagnostic::error(
-                c.ty.as_ref().unwrap().span,
-                format!("unknown constant type `{t}`; expected an integer type or `bool`"),
-            ));
-            None
-        }
-        (Some(t), _) => {
-            diags.push(Diagnostic::error(
-                c.value.span,
-                format!("the value of `{}` does not fit its type `{t}`", c.name.name),
-            ));
-            None
-        }
-    }
-}
-
-fn eval_const(
-    e: &ast::Expr,
-    env: &HashMap<String, (ConstVal, Span)>,
-    diags: &mut Vec<Diagnostic>,
-) -> Option<ConstVal> {
-    let int = |v: Option<ConstVal>, span: Span, diags: &mut Vec<Diagnostic>| match v {
-        Some(ConstVal::Int(i)) => Some(i),
-        Some(ConstVal::Bool(_)) => {
-            diags.push(Diagnostic::error(span, "expected an integer constant"));
-            None
-        }
-        None => None,
-    };
-    match &e.kind {
-        ExprKind::Int(i) => Some(ConstVal::Int(*i)),
-        ExprKind::Bool(b) => Some(ConstVal::Bool(*b)),
-        ExprKind::Path(p) if p.len() == 1 => match env.get(&p[0].name) {
-            Some((v, _)) => Some(*v),
-            None => {
-                diags.push(Diagnostic::error(
-                    e.span,
-                    format!("`{}` is not a constant", p[0].name),
-                ));
-                None
-            }
-        },
-        ExprKind::Unary(UnOp::Neg, a) => {
-            let a = int(eval_const(a, env, diags), a.span, diags)?;
-            Some(ConstVal::Int(a.checked_neg()?))
-        }
-        ExprKind::Binary(
-            op @ (BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Mod | BinOp::Div),
-            a,
-            b,
-        ) => {
-            let x = int(eval_const(a, env, diags), a.span, diags);
-            let y = int(eval_const(b, env, diags), b.span, diags);
-            let (x, y) = (x?, y?);
-            if *op == BinOp::Mod && y <= 0 {
-                diags.push(Diagnostic::error(
-                    b.span,
-                    "the divisor of `%` must be a positive constant",
-                ));
-                return None;
-            }
-            if *op == BinOp::Div && y == 0 {
-                diags.push(Diagnostic::error(b.span, "division by zero"));
-                return None;
-            }
-            let r = match op {
-                BinOp::Add => x.checked_add(y),
-                BinOp::Sub => x.checked_sub(y),
-                BinOp::Mul => x.checked_mul(y),
-                // Rounds toward zero.
-                BinOp::Div => x.checked_div(y),
-                _ => x.checked_rem_euclid(y),
-            };
-            match r {
-                Some(r) => Some(ConstVal::Int(r)),
-                None => {
-                    diags.push(Diagnostic::error(e.span, "constant overflows"));
-                    None
-                }
-            }
-        }
-        _ => {
-            diags.push(Diagnostic::error(
-                e.span,
-                "expected a constant expression (integers, constants, `+`, `-`, `*`, `/`, `%`)",
-            ));
-            None
-        }
-    }
-}
-
-/// The type of a checked expression.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Ty {
-    Bool,
-    Int,
-    Enum(usize),
-}
-
-/// A name bound by `for` or a define parameter: a checked expression (its value at the step
-/// where it was written), its type, and where it was written.
-#[derive(Clone, Debug)]
-struct Binding {
-    expr: Expr,
-    ty: Ty,
-    span: Span,
-    /// For an array parameter, the array its argument is (`expr` is unused then).
-    arr: Option<arrays::Arr>,
-}
-
-struct Define<'a> {
-    ast: &'a ast::Define,
-    params: Vec<Param>,
-}
-
-/// A define's parameter: its name, its (element) type and, for an array parameter, its
-/// dimensions, outermost first (empty: a single value).
-#[derive(Clone)]
-struct Param {
-    name: String,
-    ty: Ty,
-    dims: Vec<usize>,
-}
-
-/// What a clause being checked may refer to.
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Ctx {
-    EnvInit,
-    SysInit,
-    EnvSafety,
-    SysSafety,
-    Justice,
-    /// Not a clause (define bodies checked on their own are never checked this way).
-    Free,
-}
-
-struct Checker<'a> {
-    diags: &'a mut Vec<Diagnostic>,
-    consts: HashMap<String, (ConstVal, Span)>,
-    enums: Vec<EnumType>,
-    enum_index: HashMap<String, usize>,
-    enum_spans: Vec<Span>,
-    vars: Vec<core::Var>,
-    var_index: HashMap<String, usize>,
-    defines: HashMap<String, Define<'a>>,
-    /// Defines being expanded (recursion detection).
-    expanding: Vec<String>,
-    used: HashSet<usize>,
-    used_defines: HashSet<String>,
-    clauses: Vec<core::Clause>,
-    ctx: Ctx,
-    next_aux: usize,
-    /// Memory variables of past and bounded operators, with the expression (over current
-    /// values) that their next value equals: their defining clause `next(m) == update`.
-    memory: HashMap<usize, Expr>,
-    /// Operator occurrences already lowered (operator, sample count, arguments), so that
-    /// equal occurrences share one memory variable.
-    op_cache: HashMap<String, usize>,
-    /// Counter for the names of operator memory variables (`__once0`, `__held_for1`, ..).
-    next_op: usize,
-    /// Checking an unused define, whose parameters are placeholders (whose values say
-    /// nothing about a sample count computed from them).
-    placeholders: bool,
-    /// Nesting of [`Checker::expr`] calls, through define bodies too (see [`MAX_EXPANSION_DEPTH`]).
-    depth: usize,
-    /// Expression nodes built so far in this machine (see [`MAX_EXPANSION_NODES`]).
-    nodes: usize,
-    /// Array variables by name (their elements are in `vars`).
-    arrays: HashMap<String, arrays::ArrayInfo>,
-    /// The arrays in declaration order, for [`Spec::arrays`].
-    array_list: Vec<core::ArrayVar>,
-    /// Nesting of quantifiers being unrolled (for the message when the budget runs out).
-    unrolling: usize,
-    /// The enum type a bare variant shared by several enums is read as: set while checking
-    /// one operand of `==`, `!=`, a comparison or `in` whose other operand has that type
-    /// (`mot == SLEEP` with `mot: MotorMode`), as Spectra resolves its enum literals.
-    enum_hint: Option<usize>,
-    /// `#[gr1(assumptions = "spectra")]`: assumptions read sys variables as Spectra's solver
-    /// does (see [`spectra_previous_values`]), where Spectra's validator lets them: not a
-    /// declared sys variable named directly (outside a define; `aux` variables, which stand
-    /// for Spectra's counters and monitors, may be).
-    spectra_assumptions: bool,
-    /// Checking the argument of a `next` that names a variable directly (see
-    /// [`Checker::spectra_assumptions`]).
-    direct_next: bool,
-}
-
 /// The context and kind of an `init` clause in `assume` (or `guarantee`).
 fn init_kind(assume: bool) -> (Ctx, ClauseKind) {
     if assume {
@@ -523,49 +293,6 @@ fn safety_kind(assume: bool) -> (Ctx, ClauseKind) {
     } else {
         (Ctx::SysSafety, ClauseKind::SysSafety)
     }
-}
-
-/// How deeply expressions may nest once defines are expanded and arguments substituted (the
-/// parser limits each written expression to 256 levels, but a chain of defines stacks them).
-/// Deeper trees would overflow the stack of the stages that recurse over them.
-const MAX_EXPANSION_DEPTH: usize = 2048;
-
-/// How many expression nodes one machine may expand to (defines used several times, `for`
-/// loops and define arguments multiply): beyond this the expansion is reported, not built.
-const MAX_EXPANSION_NODES: usize = 1 << 22;
-
-/// What one clause (written or instantiated by a `for`) counts against [`MAX_EXPANSION_NODES`].
-const CLAUSE_NODES: usize = 32;
-
-/// The node count of `e`, or `None` if it is deeper than `max_depth`; the recursion never
-/// goes deeper than `max_depth`.
-fn measure(e: &Expr, max_depth: usize) -> Option<usize> {
-    if max_depth == 0 {
-        return None;
-    }
-    let d = max_depth - 1;
-    Some(
-        1 + match e {
-            Expr::Bool(_) | Expr::Int(_) | Expr::Var { .. } => 0,
-            Expr::Not(a) => measure(a, d)?,
-            Expr::And(es) | Expr::Or(es) => {
-                let mut n = 0;
-                for e in es {
-                    n += measure(e, d)?;
-                }
-                n
-            }
-            Expr::Implies(a, b)
-            | Expr::Iff(a, b)
-            | Expr::Xor(a, b)
-            | Expr::Cmp(_, a, b)
-            | Expr::Add(a, b)
-            | Expr::Sub(a, b)
-            | Expr::Mul(a, b) => measure(a, d)? + measure(b, d)?,
-            Expr::Mod(a, _) => measure(a, d)? + 1,
-            Expr::Ite(c, a, b) => measure(c, d)? + measure(a, d)? + measure(b, d)?,
-        },
-    )
 }
 
 fn check_machine(
@@ -949,8 +676,7 @@ fn check_machine(
                 Ty::Bool => Expr::Bool(false),
                 _ => Expr::Int(0),
             };
-            let arr =
-                (!dims.is_empty()).then(|| arrays::Arr::placeholder(dims, t, &expr, &p, d.span));
+            let arr = (!dims.is_empty()).then(|| Arr::placeholder(dims, t, &expr, &p, d.span));
             scope.insert(
                 p,
                 Binding {
@@ -1119,39 +845,7 @@ fn spectra_previous_values(
     vars.splice(n_env..n_env, fresh);
 }
 
-fn ty_of_domain(d: &Domain) -> Ty {
-    match d {
-        Domain::Bool => Ty::Bool,
-        Domain::Int { .. } => Ty::Int,
-        Domain::Enum(e) => Ty::Enum(*e),
-    }
-}
-
-type Scope = HashMap<String, Binding>;
-
 impl<'a> Checker<'a> {
-    fn err(&mut self, span: Span, msg: impl Into<String>) {
-        let d = Diagnostic::error(span, msg);
-        // The same message at the same place once (a define parameter used twice, say).
-        let same = |o: &Diagnostic| {
-            o.is_error()
-                && o.message == d.message
-                && (o.span.line, o.span.col, o.span.end_line, o.span.end_col)
-                    == (span.line, span.col, span.end_line, span.end_col)
-        };
-        if !self.diags.iter().any(same) {
-            self.diags.push(d);
-        }
-    }
-
-    fn ty_name(&self, t: Ty) -> String {
-        match t {
-            Ty::Bool => "bool".into(),
-            Ty::Int => "integer".into(),
-            Ty::Enum(e) => format!("`{}`", self.enums[e].name),
-        }
-    }
-
     fn const_int(&mut self, e: &ast::Expr) -> Option<i64> {
         match eval_const(e, &self.consts, self.diags)? {
             ConstVal::Int(i) => Some(i),
@@ -3042,19 +2736,6 @@ impl Checker<'_> {
     }
 }
 
-fn quiet_const(e: &ast::Expr, consts: &HashMap<String, (ConstVal, Span)>) -> Option<ConstVal> {
-    let mut sink = Vec::new();
-    match &e.kind {
-        ExprKind::Int(_)
-        | ExprKind::Unary(UnOp::Neg, _)
-        | ExprKind::Binary(BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div | BinOp::Mod, ..) => {
-            eval_const(e, consts, &mut sink)
-        }
-        ExprKind::Path(p) if p.len() == 1 => consts.get(&p[0].name).map(|(v, _)| *v),
-        _ => None,
-    }
-}
-
 /// `a & b` (or `a | b`) as one n-ary node: chains stay flat however they were parenthesized.
 fn flatten(and: bool, a: Expr, b: Expr) -> Expr {
     let mut items = Vec::new();
@@ -3069,12 +2750,6 @@ fn flatten(and: bool, a: Expr, b: Expr) -> Expr {
     } else {
         Expr::Or(items)
     }
-}
-
-fn is_constant(e: &Expr) -> bool {
-    let mut has_var = false;
-    e.visit_vars(&mut |_, _| has_var = true);
-    !has_var
 }
 
 #[cfg(test)]

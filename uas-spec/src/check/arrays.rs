@@ -18,11 +18,14 @@
 //! [`MAX_RANGE`] (`hi - lo`); every element and instance counts against the machine's
 //! expansion budget.
 
-use super::{
-    ast, core, is_constant, measure, ty_of_domain, Binding, Checker, ClauseKind, CmpOp, Ctx,
-    Domain, Expr, ExprKind, Ident, Param, Scope, Span, Ty, TypeExpr, VarKind, MAX_EXPANSION_DEPTH,
+use super::checker::{
+    is_constant, measure, ty_of_domain, Arr, ArrayInfo, Binding, Checker, Ctx, Param, Scope, Src,
+    Ty, MAX_EXPANSION_DEPTH,
 };
-use crate::ast::Quantifier;
+use super::consts::ConstVal;
+use crate::ast::{self, ExprKind, Ident, Quantifier, TypeExpr, VarKind};
+use crate::core::{self, ClauseKind, CmpOp, Domain, Expr};
+use crate::diag::Span;
 
 /// The built-in functions over arrays that are not also functions of two integers (`min` and
 /// `max` are, and are reserved as such); defines may not take these names.
@@ -35,61 +38,7 @@ pub(super) const MAX_ELEMENTS: usize = 4096;
 /// `Int(0..4096)`).
 pub(super) const MAX_RANGE: usize = 4096;
 
-/// An array variable of the machine being checked.
-pub(super) struct ArrayInfo {
-    /// The dimensions, outermost first.
-    pub(super) dims: Vec<usize>,
-    /// The first element in `Checker::vars`.
-    pub(super) first: usize,
-    /// The element type.
-    pub(super) ty: Ty,
-}
-
-/// An array value being checked: its shape, element type and elements.
-#[derive(Clone, Debug)]
-pub(super) struct Arr {
-    dims: Vec<usize>,
-    ty: Ty,
-    src: Src,
-    /// How messages name it: `x`, `x[1]`, `next(x)`, `the array value`.
-    name: String,
-    /// Where it was written (uses of its variables are reported here).
-    span: Span,
-}
-
-#[derive(Clone, Debug)]
-pub(super) enum Src {
-    /// Consecutive element variables from `first` (a whole array variable or one of its
-    /// rows), now or at the next step.
-    Vars { first: usize, next: bool },
-    /// Checked element expressions, row-major.
-    Exprs(Vec<Expr>),
-}
-
-impl Arr {
-    pub(super) fn len(&self) -> usize {
-        self.dims.iter().product()
-    }
-
-    /// An array of `dims` whose elements are all `elem`: an unused define's array parameter,
-    /// checked with placeholder values.
-    pub(super) fn placeholder(
-        dims: Vec<usize>,
-        ty: Ty,
-        elem: &Expr,
-        name: &str,
-        span: Span,
-    ) -> Arr {
-        let n = dims.iter().product();
-        Arr {
-            dims,
-            ty,
-            src: Src::Exprs(vec![elem.clone(); n]),
-            name: name.to_string(),
-            span,
-        }
-    }
-}
+impl Arr {}
 
 /// `[bool; 4]`, `[[0..=3; 3]; 2]`: a shape for messages.
 fn shape(dims: &[usize]) -> String {
@@ -1124,7 +1073,7 @@ impl Checker<'_> {
                 }) => Some(*v),
                 Some(_) => None,
                 None => match self.consts.get(&p[0].name) {
-                    Some((super::ConstVal::Int(v), _)) => Some(*v),
+                    Some((ConstVal::Int(v), _)) => Some(*v),
                     _ => None,
                 },
             },
