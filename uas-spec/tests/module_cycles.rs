@@ -201,14 +201,7 @@ fn scan_paths(
                     .find(|&j| is_punct(tts.get(j), ';'))
                     .unwrap_or(tts.len());
                 let mut leaves = Vec::new();
-                use_tree(
-                    &tts[i + 1..end],
-                    here,
-                    children,
-                    &mut Vec::new(),
-                    true,
-                    &mut leaves,
-                );
+                use_tree(&tts[i + 1..end], here, children, &[], true, &mut leaves);
                 for (segs, name) in leaves {
                     if public && segs.last().map(String::as_str) != Some("*") {
                         let mut module = segs.clone();
@@ -279,7 +272,7 @@ fn use_tree(
     tts: &[TokenTree],
     here: &[String],
     children: &BTreeSet<String>,
-    prefix: &mut Vec<String>,
+    prefix: &[String],
     at_start: bool,
     leaves: &mut Vec<(Vec<String>, String)>,
 ) {
@@ -297,11 +290,11 @@ fn use_leaf(
     tts: &[TokenTree],
     here: &[String],
     children: &BTreeSet<String>,
-    prefix: &mut Vec<String>,
+    prefix: &[String],
     at_start: bool,
     leaves: &mut Vec<(Vec<String>, String)>,
 ) {
-    let mut segs = prefix.clone();
+    let mut segs = prefix.to_vec();
     let mut first = at_start;
     let mut j = 0;
     if is_punct(tts.first(), ':') {
@@ -342,7 +335,7 @@ fn use_leaf(
                     return; // `use {a, b}` at the start is not valid in 2018+
                 }
                 let inner: Vec<TokenTree> = g.stream().into_iter().collect();
-                use_tree(&inner, here, children, &mut segs, false, leaves);
+                use_tree(&inner, here, children, &segs, false, leaves);
                 return;
             }
             _ => return,
