@@ -489,11 +489,9 @@ fn progress_printer(quiet: bool) -> Option<Box<dyn Fn(Progress)>> {
 }
 
 fn run_spec(spec: &Spec, order: &str, quiet: bool) -> Result<Run, Failure> {
-    let mut opts = EncodeOptions {
-        order: order_of(order),
-        cancel: Some(encode_cancel()),
-        ..Default::default()
-    };
+    let mut opts = EncodeOptions::default()
+        .with_order(order_of(order))
+        .with_cancel(Some(encode_cancel()));
     if let Some(l) = spec.node_limit {
         opts.node_limit = l;
     }
@@ -503,12 +501,10 @@ fn run_spec(spec: &Spec, order: &str, quiet: bool) -> Result<Run, Failure> {
     let printer = progress_printer(quiet);
     let sol = Solver::new(
         &game,
-        SolveOptions {
-            init: spec.init,
-            cancel: Some(&CANCEL),
-            progress: printer.as_deref(),
-            ..Default::default()
-        },
+        SolveOptions::default()
+            .with_init(spec.init)
+            .with_cancel(Some(&CANCEL))
+            .with_progress(printer.as_deref()),
     )
     .solve();
     if printer.is_some() {
@@ -594,12 +590,10 @@ fn losing_initial_input(spec: &Spec, run: &Run) -> Option<String> {
 }
 
 fn explain_options(c: &Common, spec: &Spec) -> ExplainOptions {
-    ExplainOptions {
-        order: order_of(&c.order),
-        node_limit: spec.node_limit,
-        cancel: Some(encode_cancel()),
-        ..Default::default()
-    }
+    ExplainOptions::default()
+        .with_order(order_of(&c.order))
+        .with_node_limit(spec.node_limit)
+        .with_cancel(Some(encode_cancel()))
 }
 
 fn engine_failure(spec: &Spec, e: impl OutOfBudget) -> Failure {
@@ -911,11 +905,9 @@ fn bench_core(spec: &Spec, family: &str, n: usize, order: &str, drop: &str) -> R
             spec.name
         )));
     }
-    let opts = ExplainOptions {
-        order: order_of(order),
-        cancel: Some(encode_cancel()),
-        ..Default::default()
-    };
+    let opts = ExplainOptions::default()
+        .with_order(order_of(order))
+        .with_cancel(Some(encode_cancel()));
     let t0 = Instant::now();
     let core = explain::unrealizable_core(&spec, &opts).map_err(|e| engine_failure(&spec, e))?;
     let total = t0.elapsed();

@@ -69,6 +69,33 @@ impl Default for EncodeOptions {
     }
 }
 
+/// Builders: `EncodeOptions::default().with_order(OrderChoice::Declaration)`.
+impl EncodeOptions {
+    /// These options with the variable order `order`.
+    pub fn with_order(mut self, order: OrderChoice) -> Self {
+        self.order = order;
+        self
+    }
+
+    /// These options with the largest cluster of transition clauses `nodes` nodes.
+    pub fn with_cluster_size(mut self, nodes: usize) -> Self {
+        self.cluster_size = nodes;
+        self
+    }
+
+    /// These options with the node budget `nodes` for every operation.
+    pub fn with_node_limit(mut self, nodes: usize) -> Self {
+        self.node_limit = nodes;
+        self
+    }
+
+    /// These options with the flag that stops the order trial when set (`None`: never).
+    pub fn with_cancel(mut self, cancel: Option<std::sync::Arc<AtomicBool>>) -> Self {
+        self.cancel = cancel;
+        self
+    }
+}
+
 /// Why a spec could not be encoded.
 #[derive(Clone, Debug, PartialEq, Eq)]
 #[non_exhaustive]

@@ -67,6 +67,40 @@ impl Default for ExplainOptions {
     }
 }
 
+/// Builders: `ExplainOptions::default().with_play(false)`.
+impl ExplainOptions {
+    /// These options with the variable order `order` for the shared encoding.
+    pub fn with_order(mut self, order: OrderChoice) -> Self {
+        self.order = order;
+        self
+    }
+
+    /// These options with the node budget `nodes` (`None`: the spec's own, else the
+    /// encoder's default).
+    pub fn with_node_limit(mut self, nodes: Option<usize>) -> Self {
+        self.node_limit = nodes;
+        self
+    }
+
+    /// These options computing the environment's winning play on the core, or not.
+    pub fn with_play(mut self, play: bool) -> Self {
+        self.play = play;
+        self
+    }
+
+    /// These options cutting a play after `steps` steps.
+    pub fn with_max_play_steps(mut self, steps: usize) -> Self {
+        self.max_play_steps = steps;
+        self
+    }
+
+    /// These options with the flag that stops the explanation when set (`None`: never).
+    pub fn with_cancel(mut self, cancel: Option<Arc<AtomicBool>>) -> Self {
+        self.cancel = cancel;
+        self
+    }
+}
+
 /// A minimal set of guarantees that cannot all hold against the environment.
 #[derive(Clone, Debug)]
 pub struct UnrealizableCore {

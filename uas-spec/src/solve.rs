@@ -102,6 +102,46 @@ impl Default for SolveOptions<'_> {
     }
 }
 
+/// Builders: `SolveOptions::default().with_init(spec.init)`.
+impl<'a> SolveOptions<'a> {
+    /// These options with the initial-state semantics `init`.
+    pub fn with_init(mut self, init: InitSemantics) -> Self {
+        self.init = init;
+        self
+    }
+
+    /// These options reusing innermost fixpoints across passes, or not.
+    pub fn with_recycle(mut self, recycle: bool) -> Self {
+        self.recycle = recycle;
+        self
+    }
+
+    /// These options stopping as soon as the initial states are lost, or not.
+    pub fn with_early_stop(mut self, early_stop: bool) -> Self {
+        self.early_stop = early_stop;
+        self
+    }
+
+    /// These options recording the memory needed for strategy extraction, or not.
+    pub fn with_keep_memory(mut self, keep_memory: bool) -> Self {
+        self.keep_memory = keep_memory;
+        self
+    }
+
+    /// These options with the flag that stops the solver when set (`None`: never).
+    pub fn with_cancel(mut self, cancel: Option<&'a AtomicBool>) -> Self {
+        self.cancel = cancel;
+        self
+    }
+
+    /// These options calling `progress` now and then with the current position (`None`:
+    /// no progress reports).
+    pub fn with_progress(mut self, progress: Option<&'a dyn Fn(Progress)>) -> Self {
+        self.progress = progress;
+        self
+    }
+}
+
 /// Counters of one solver run.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct SolveStats {

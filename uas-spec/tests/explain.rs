@@ -868,10 +868,7 @@ fn full_play(spec: &Spec) -> Result<Option<Play>, String> {
     if sol.realizable {
         return Ok(None);
     }
-    let eo = EncodeOptions {
-        node_limit: game.node_limit,
-        ..Default::default()
-    };
+    let eo = EncodeOptions::default().with_node_limit(game.node_limit);
     let bank = ClauseBdds::with_order(spec, &game.order, &eo).map_err(|e| e.to_string())?;
     let invariant = explain::state_invariant(spec, &bank, &|_| true);
     let cs = CounterStrategy::new(&game, None).map_err(|e| e.to_string())?;

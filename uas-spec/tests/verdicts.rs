@@ -177,11 +177,9 @@ fn solver_options_do_not_change_the_answer() {
             for cluster_size in [50, 200_000] {
                 let game = encode(
                     &spec,
-                    &EncodeOptions {
-                        order: order.clone(),
-                        cluster_size,
-                        ..Default::default()
-                    },
+                    &EncodeOptions::default()
+                        .with_order(order.clone())
+                        .with_cluster_size(cluster_size),
                 )
                 .unwrap();
                 for (recycle, early_stop) in
@@ -189,11 +187,9 @@ fn solver_options_do_not_change_the_answer() {
                 {
                     let sol = Solver::new(
                         &game,
-                        SolveOptions {
-                            recycle,
-                            early_stop,
-                            ..Default::default()
-                        },
+                        SolveOptions::default()
+                            .with_recycle(recycle)
+                            .with_early_stop(early_stop),
                     )
                     .solve()
                     .unwrap();
