@@ -14,6 +14,7 @@ pub(crate) mod manager;
 
 /// The node budget of an operation was exceeded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct NodeLimitExceeded {
     /// The budget that was exceeded.
     pub limit: usize,

@@ -92,6 +92,7 @@ pub enum Severity {
 
 /// One message about the input, with where it applies and optional secondary notes.
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct Diagnostic {
     /// Error or warning.
     pub severity: Severity,
@@ -207,6 +208,7 @@ impl fmt::Display for Diagnostic {
 
 /// A list of diagnostics, at least one of them an error.
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct Diagnostics(pub Vec<Diagnostic>);
 
 impl Diagnostics {

@@ -44,8 +44,9 @@ pub enum OrderChoice {
     Force,
 }
 
-/// Options of the encoder.
+/// Options of the encoder; build them with [`EncodeOptions::default`] and the `with_` methods.
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct EncodeOptions {
     /// Variable order.
     pub order: OrderChoice,

@@ -40,8 +40,10 @@ pub use conflict::{is_state_invariant, state_invariant};
 pub use ddmin::ddmin;
 pub use table::{plain_value, play_table, render_table};
 
-/// Settings of the explanation.
+/// Settings of the explanation; build them with [`ExplainOptions::default`] and the `with_`
+/// methods.
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct ExplainOptions {
     /// Variable order of the shared encoding.
     pub order: OrderChoice,

@@ -30,6 +30,7 @@ pub struct Replay<'s> {
 
 /// Why an input sequence could not be run.
 #[derive(Clone, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum ReplayError {
     /// The spec is unrealizable: there is no controller to run.
     Unrealizable,

@@ -73,7 +73,8 @@ pub struct Progress {
     pub elapsed: Duration,
 }
 
-/// Options of the solver.
+/// Options of the solver; build them with [`SolveOptions::default`] and the `with_` methods.
+#[non_exhaustive]
 pub struct SolveOptions<'a> {
     /// Initial-state semantics.
     pub init: InitSemantics,
