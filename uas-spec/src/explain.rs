@@ -36,7 +36,9 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-pub use conflict::{is_state_invariant, state_invariant};
+pub use conflict::is_state_invariant;
+#[doc(hidden)]
+pub use conflict::state_invariant;
 pub use ddmin::ddmin;
 pub use table::{plain_value, play_table, render_table};
 

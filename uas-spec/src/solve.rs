@@ -4,7 +4,7 @@
 //! Z = νZ. ∧_j μY. ∨_i νX. (J^s_j ∧ ◯Z) ∨ ◯Y ∨ (¬J^e_i ∧ ◯X)
 //! ```
 //!
-//! where `◯S = ∀x'. ρe → ∃y'. ρs ∧ S'` is the controllable predecessor ([`Solver::cox`]).
+//! where `◯S = ∀x'. ρe → ∃y'. ρs ∧ S'` is the controllable predecessor (the solver's `cox`).
 //! The outer iteration updates `Z` after each goal (Gauss-Seidel), which reaches the same
 //! greatest fixpoint in fewer passes, and stops as soon as every goal has been computed
 //! with the final `Z` (goals computed after the last change of `Z` are not redone). Each innermost `νX` starts from the value it had at the

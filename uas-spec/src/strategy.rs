@@ -14,7 +14,7 @@
 //! `i` there. This is the standard construction of Piterman, Pnueli and Sa'ar.
 //!
 //! Among the moves a rule allows, the controller takes the *least* one: the system's bits in
-//! BDD order, each 0 when some allowed move has it 0 ([`least_choice`]). The explicit machine
+//! BDD order, each 0 when some allowed move has it 0 (`least_choice`). The explicit machine
 //! ([`Symbolic::step`]) and the emitted symbolic table (`uas_runtime::table`) choose this
 //! way, so both encodings of a strategy are the same controller; [`Controller`] is that
 //! controller as BDDs, with its reachable states by image computation.
@@ -236,7 +236,7 @@ impl<'g> Symbolic<'g> {
 /// The moves of the strategy for one liveness guarantee, as relations over the current state,
 /// the inputs' next values and the outputs' next values.
 #[derive(Clone, Debug)]
-pub struct GoalMoves {
+pub(crate) struct GoalMoves {
     /// The moves rules 1 to 3 allow, each rule where the earlier ones allow none.
     pub rel: Bdd,
     /// Over the current state and the inputs' next values: rule 1 has a move (the guarantee
@@ -248,7 +248,7 @@ impl Symbolic<'_> {
     /// The initial states the controller may start in, over the current variables: the winning
     /// initial states allowed by both initial conditions (under `exists_forall`, with an output
     /// that is winning for every allowed input).
-    pub fn initial_relation(&self) -> Result<Bdd, NodeLimitExceeded> {
+    pub(crate) fn initial_relation(&self) -> Result<Bdd, NodeLimitExceeded> {
         let g = self.game;
         let good = g.sys_init.and(&self.winning);
         Ok(match self.init {
@@ -262,14 +262,14 @@ impl Symbolic<'_> {
     }
 
     /// The moves of the strategy for guarantee `j` (rules 1 to 3 of the module documentation).
-    pub fn goal_moves(&self, j: usize) -> Result<GoalMoves, NodeLimitExceeded> {
+    pub(crate) fn goal_moves(&self, j: usize) -> Result<GoalMoves, NodeLimitExceeded> {
         self.goal_moves_within(j, &self.game.vars.mk_true())
     }
 
     /// [`Symbolic::goal_moves`] where `within` holds (over the current variables and the
     /// inputs' next values), and nothing elsewhere: the rules decide state by state, so the
     /// moves are the same there, and the BDDs no larger than `within` needs.
-    pub fn goal_moves_within(
+    pub(crate) fn goal_moves_within(
         &self,
         j: usize,
         within: &Bdd,
@@ -369,7 +369,7 @@ fn least_witness(set: &Bdd, mask: &[bool]) -> Option<BddValuation> {
 /// value of the `mask` variables for every value of the others that has a move: in BDD order,
 /// each variable 0 when some move has it 0 given the earlier choices (the lexicographically
 /// least move). This is how the explicit machine and the emitted table pick.
-pub fn least_choice(
+pub(crate) fn least_choice(
     vars: &biodivine_lib_bdd::BddVariableSet,
     rel: &Bdd,
     mask: &[bool],
@@ -398,6 +398,7 @@ pub fn least_choice(
 /// moves are computed on demand for a set of states, so the cost follows the states asked
 /// about (the reachable ones), not the whole game.
 #[derive(Clone, Debug)]
+#[doc(hidden)]
 pub struct Controller<'s, 'g> {
     /// The strategy.
     pub strategy: &'s Symbolic<'g>,
@@ -410,6 +411,7 @@ pub struct Controller<'s, 'g> {
 
 /// The moves of a [`Controller`] from a set of states under one goal.
 #[derive(Clone, Debug)]
+#[doc(hidden)]
 pub struct Moves {
     /// The transitions: the allowed inputs and the controller's answer (over the current
     /// variables and the next ones).
@@ -421,6 +423,7 @@ pub struct Moves {
 
 /// The reachable states of a [`Controller`].
 #[derive(Clone, Debug)]
+#[doc(hidden)]
 pub struct Reachable {
     /// Per goal counter value, the reachable states with that counter.
     pub per_goal: Vec<Bdd>,

@@ -47,6 +47,7 @@ pub fn is_state_invariant(spec: &Spec, i: usize) -> bool {
 
 /// The conjunction of the state invariants ([`is_state_invariant`]) with `keep(i)`: the
 /// states whose outputs are legal where they are.
+#[doc(hidden)]
 pub fn state_invariant(spec: &Spec, bank: &ClauseBdds, keep: &dyn Fn(usize) -> bool) -> Bdd {
     let mut inv = bank.domain(Owner::Sys, false);
     for i in 0..spec.clauses.len() {

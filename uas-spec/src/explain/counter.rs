@@ -195,6 +195,7 @@ impl<'g> CounterStrategy<'g> {
     /// environment has a move that leaves no legal output. Where no output is legal the play
     /// ends in a dead end ([`PlayEnd::DeadEnd`], or [`PlayEnd::NoInitialOutput`] at step 0),
     /// and the environment prefers such a move when it has one.
+    #[doc(hidden)]
     pub fn play(
         &self,
         spec: &Spec,
