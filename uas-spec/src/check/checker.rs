@@ -87,7 +87,7 @@ pub(super) struct Checker<'a> {
     pub(super) nodes: usize,
     /// Array variables by name (their elements are in `vars`).
     pub(super) arrays: HashMap<String, ArrayInfo>,
-    /// The arrays in declaration order, for [`Spec::arrays`].
+    /// The arrays in declaration order, for [`Spec::arrays`](crate::core::Spec::arrays).
     pub(super) array_list: Vec<core::ArrayVar>,
     /// Nesting of quantifiers being unrolled (for the message when the budget runs out).
     pub(super) unrolling: usize,
@@ -96,7 +96,7 @@ pub(super) struct Checker<'a> {
     /// (`mot == SLEEP` with `mot: MotorMode`), as Spectra resolves its enum literals.
     pub(super) enum_hint: Option<usize>,
     /// `#[gr1(assumptions = "spectra")]`: assumptions read sys variables as Spectra's solver
-    /// does (see [`spectra_previous_values`]), where Spectra's validator lets them: not a
+    /// does (see [`spectra_previous_values`](super::machine::spectra_previous_values)), where Spectra's validator lets them: not a
     /// declared sys variable named directly (outside a define; `aux` variables, which stand
     /// for Spectra's counters and monitors, may be).
     pub(super) spectra_assumptions: bool,
