@@ -44,8 +44,9 @@ pub enum OrderChoice {
     Force,
 }
 
-/// Options of the encoder.
+/// Options of the encoder; build them with [`EncodeOptions::default`] and the `with_` methods.
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct EncodeOptions {
     /// Variable order.
     pub order: OrderChoice,
@@ -66,6 +67,33 @@ impl Default for EncodeOptions {
             node_limit: 1 << 25,
             cancel: None,
         }
+    }
+}
+
+/// Builders: `EncodeOptions::default().with_order(OrderChoice::Declaration)`.
+impl EncodeOptions {
+    /// These options with the variable order `order`.
+    pub fn with_order(mut self, order: OrderChoice) -> Self {
+        self.order = order;
+        self
+    }
+
+    /// These options with the largest cluster of transition clauses `nodes` nodes.
+    pub fn with_cluster_size(mut self, nodes: usize) -> Self {
+        self.cluster_size = nodes;
+        self
+    }
+
+    /// These options with the node budget `nodes` for every operation.
+    pub fn with_node_limit(mut self, nodes: usize) -> Self {
+        self.node_limit = nodes;
+        self
+    }
+
+    /// These options with the flag that stops the order trial when set (`None`: never).
+    pub fn with_cancel(mut self, cancel: Option<std::sync::Arc<AtomicBool>>) -> Self {
+        self.cancel = cancel;
+        self
     }
 }
 

@@ -4,7 +4,7 @@
 //! Z = νZ. ∧_j μY. ∨_i νX. (J^s_j ∧ ◯Z) ∨ ◯Y ∨ (¬J^e_i ∧ ◯X)
 //! ```
 //!
-//! where `◯S = ∀x'. ρe → ∃y'. ρs ∧ S'` is the controllable predecessor ([`Solver::cox`]).
+//! where `◯S = ∀x'. ρe → ∃y'. ρs ∧ S'` is the controllable predecessor (the solver's `cox`).
 //! The outer iteration updates `Z` after each goal (Gauss-Seidel), which reaches the same
 //! greatest fixpoint in fewer passes, and stops as soon as every goal has been computed
 //! with the final `Z` (goals computed after the last change of `Z` are not redone). Each innermost `νX` starts from the value it had at the
@@ -73,7 +73,8 @@ pub struct Progress {
     pub elapsed: Duration,
 }
 
-/// Options of the solver.
+/// Options of the solver; build them with [`SolveOptions::default`] and the `with_` methods.
+#[non_exhaustive]
 pub struct SolveOptions<'a> {
     /// Initial-state semantics.
     pub init: InitSemantics,
@@ -99,6 +100,46 @@ impl Default for SolveOptions<'_> {
             cancel: None,
             progress: None,
         }
+    }
+}
+
+/// Builders: `SolveOptions::default().with_init(spec.init)`.
+impl<'a> SolveOptions<'a> {
+    /// These options with the initial-state semantics `init`.
+    pub fn with_init(mut self, init: InitSemantics) -> Self {
+        self.init = init;
+        self
+    }
+
+    /// These options reusing innermost fixpoints across passes, or not.
+    pub fn with_recycle(mut self, recycle: bool) -> Self {
+        self.recycle = recycle;
+        self
+    }
+
+    /// These options stopping as soon as the initial states are lost, or not.
+    pub fn with_early_stop(mut self, early_stop: bool) -> Self {
+        self.early_stop = early_stop;
+        self
+    }
+
+    /// These options recording the memory needed for strategy extraction, or not.
+    pub fn with_keep_memory(mut self, keep_memory: bool) -> Self {
+        self.keep_memory = keep_memory;
+        self
+    }
+
+    /// These options with the flag that stops the solver when set (`None`: never).
+    pub fn with_cancel(mut self, cancel: Option<&'a AtomicBool>) -> Self {
+        self.cancel = cancel;
+        self
+    }
+
+    /// These options calling `progress` now and then with the current position (`None`:
+    /// no progress reports).
+    pub fn with_progress(mut self, progress: Option<&'a dyn Fn(Progress)>) -> Self {
+        self.progress = progress;
+        self
     }
 }
 
