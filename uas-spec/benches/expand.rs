@@ -39,16 +39,10 @@ fn main() {
     let _ = std::fs::remove_dir_all(&dir);
 
     let cold = time(20, &ExpandOptions::default(), &src, CacheUse::Synthesized);
-    let disk = ExpandOptions {
-        cache_dir: Some(dir.clone()),
-        ..Default::default()
-    };
+    let disk = ExpandOptions::default().with_cache_dir(Some(dir.clone()));
     let first = time(1, &disk, &src, CacheUse::Synthesized);
     let cached = time(200, &disk, &src, CacheUse::Disk);
-    let memo = ExpandOptions {
-        memo: true,
-        ..Default::default()
-    };
+    let memo = ExpandOptions::default().with_memo(true);
     time(1, &memo, &src, CacheUse::Synthesized);
     let memoized = time(200, &memo, &src, CacheUse::Memo);
     let _ = std::fs::remove_dir_all(&dir);

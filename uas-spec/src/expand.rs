@@ -58,8 +58,11 @@ pub const EXPLICIT_ENTRY_LIMIT: usize = 1 << 16;
 /// The most states and transitions `#[gr1(strategy = "explicit")]` may produce.
 pub const FORCED_EXPLICIT_LIMIT: usize = 1 << 20;
 
-/// Where expansion looks for its inputs and keeps its cache.
+/// Where expansion looks for its inputs and keeps its cache; build them with
+/// [`ExpandOptions::default`] (no manifest directory, no caches) or [`ExpandOptions::from_env`]
+/// and the `with_` methods.
 #[derive(Clone, Debug, Default)]
+#[non_exhaustive]
 pub struct ExpandOptions {
     /// The directory `file = ".."` paths are relative to (`CARGO_MANIFEST_DIR`).
     pub manifest_dir: Option<PathBuf>,
@@ -84,6 +87,25 @@ impl ExpandOptions {
             cache_dir,
             memo: !off,
         }
+    }
+
+    /// These options resolving `file = ".."` paths against `dir` (`None`: relative to the
+    /// current directory).
+    pub fn with_manifest_dir(mut self, dir: Option<PathBuf>) -> Self {
+        self.manifest_dir = dir;
+        self
+    }
+
+    /// These options keeping expansions in the on-disk cache `dir` (`None`: no disk cache).
+    pub fn with_cache_dir(mut self, dir: Option<PathBuf>) -> Self {
+        self.cache_dir = dir;
+        self
+    }
+
+    /// These options using the in-process memo of expansions, or not.
+    pub fn with_memo(mut self, memo: bool) -> Self {
+        self.memo = memo;
+        self
     }
 }
 

@@ -234,20 +234,14 @@ fn cache_hits_skip_synthesis() {
     let dir = std::env::temp_dir().join(format!("uas-spec-cache-test-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let src = "machine CacheMe { env { a: bool } sys { b: bool } guarantee { always next(b) <-> next(a); } }";
-    let disk = ExpandOptions {
-        cache_dir: Some(dir.clone()),
-        ..Default::default()
-    };
+    let disk = ExpandOptions::default().with_cache_dir(Some(dir.clone()));
     let run = |o: &ExpandOptions| expand::expand_with(TokenStream::from_str(src).unwrap(), o);
     let first = run(&disk);
     assert_eq!(first.cache, CacheUse::Synthesized);
     let second = run(&disk);
     assert_eq!(second.cache, CacheUse::Disk);
     assert_eq!(first.tokens.to_string(), second.tokens.to_string());
-    let memo = ExpandOptions {
-        memo: true,
-        ..Default::default()
-    };
+    let memo = ExpandOptions::default().with_memo(true);
     assert_eq!(run(&memo).cache, CacheUse::Synthesized);
     assert_eq!(run(&memo).cache, CacheUse::Memo);
     // Without caches every expansion synthesizes.
@@ -264,10 +258,7 @@ fn cache_hits_skip_synthesis() {
 
 #[test]
 fn file_form_errors_point_into_the_file() {
-    let opts = ExpandOptions {
-        manifest_dir: Some(env!("CARGO_MANIFEST_DIR").into()),
-        ..Default::default()
-    };
+    let opts = ExpandOptions::default().with_manifest_dir(Some(env!("CARGO_MANIFEST_DIR").into()));
     let input = r#"file = "../examples/specs/example1_actuator_paper.gr1""#;
     let e = expand::expand_with(TokenStream::from_str(input).unwrap(), &opts);
     assert_eq!(e.cache, CacheUse::Failed);
@@ -357,14 +348,8 @@ fn a_cache_hit_puts_the_warnings_where_a_miss_does() {
     );
     let dir = std::env::temp_dir().join(format!("uas-spec-cache-spans-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let disk = ExpandOptions {
-        cache_dir: Some(dir.clone()),
-        ..Default::default()
-    };
-    let memo = ExpandOptions {
-        memo: true,
-        ..Default::default()
-    };
+    let disk = ExpandOptions::default().with_cache_dir(Some(dir.clone()));
+    let memo = ExpandOptions::default().with_memo(true);
     let first_in = TokenStream::from_str(spec).unwrap();
     let first = expand::expand_with(first_in.clone(), &disk);
     assert_eq!(first.cache, CacheUse::Synthesized);
