@@ -268,29 +268,10 @@ fn take_off(c: &mut Client) {
     assert!(c.wait(Duration::from_secs(10), |t| t
         .gps
         .is_some_and(|g| g.fix_type >= 3)));
-    assert_eq!(
-        c.set_mode(copter_mode::GUIDED),
-        Some(MavResult::MAV_RESULT_ACCEPTED)
-    );
-    let arm = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
-    let armed = (0..30).any(|_| {
-        let r = c.command(
-            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            arm,
-            Duration::from_secs(2),
-        );
-        r == Some(MavResult::MAV_RESULT_ACCEPTED) || {
-            c.pump(Duration::from_millis(300));
-            false
-        }
-    });
-    assert!(armed);
-    let up = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 10.0];
-    let r = c.command(MavCmd::MAV_CMD_NAV_TAKEOFF, up, Duration::from_secs(2));
-    assert_eq!(r, Some(MavResult::MAV_RESULT_ACCEPTED));
-    assert!(c.wait(Duration::from_secs(20), |t| t
-        .position
-        .is_some_and(|p| p.rel_alt_m > 9.0)));
+    c.enter_mode(copter_mode::GUIDED).expect("GUIDED");
+    c.arm(Duration::from_secs(60)).expect("armed");
+    c.takeoff(10.0).expect("take-off accepted");
+    c.climb_to(10.0, Duration::from_secs(20)).expect("at 10 m");
 }
 
 #[test]

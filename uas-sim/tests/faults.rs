@@ -6,8 +6,7 @@
 use std::time::Duration;
 
 use mavlink::dialects::ardupilotmega::{
-    MavAutopilot, MavCmd, MavModeFlag, MavParamType, MavResult, MavState, MavType, HEARTBEAT_DATA,
-    PARAM_SET_DATA,
+    MavAutopilot, MavModeFlag, MavParamType, MavState, MavType, HEARTBEAT_DATA, PARAM_SET_DATA,
 };
 use uas_mavlink::frame::MavMessage;
 use uas_mavlink::gcs::GroundStation;
@@ -40,31 +39,10 @@ fn param_set(c: &GroundStation, name: &str, value: f32) {
 fn airborne(sim: &SimHandle) -> GroundStation {
     let mut c = GroundStation::connect(&sim.endpoint(0).unwrap(), 255, 190).unwrap();
     assert!(c.wait(Duration::from_secs(10), |t| t.position.is_some()));
-    assert_eq!(
-        c.set_mode(copter_mode::GUIDED),
-        Some(MavResult::MAV_RESULT_ACCEPTED)
-    );
-    let mut armed = false;
-    for _ in 0..20 {
-        let arm = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
-        let r = c.command(
-            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            arm,
-            Duration::from_secs(1),
-        );
-        if r == Some(MavResult::MAV_RESULT_ACCEPTED) {
-            armed = true;
-            break;
-        }
-        c.pump(Duration::from_millis(200));
-    }
-    assert!(armed, "armed");
-    let takeoff = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 10.0];
-    let r = c.command(MavCmd::MAV_CMD_NAV_TAKEOFF, takeoff, Duration::from_secs(1));
-    assert_eq!(r, Some(MavResult::MAV_RESULT_ACCEPTED));
-    assert!(c.wait(Duration::from_secs(20), |t| t
-        .position
-        .is_some_and(|p| p.rel_alt_m > 9.0)));
+    c.enter_mode(copter_mode::GUIDED).expect("GUIDED");
+    c.arm(Duration::from_secs(20)).expect("armed");
+    c.takeoff(10.0).expect("take-off accepted");
+    c.climb_to(10.0, Duration::from_secs(20)).expect("at 10 m");
     c
 }
 

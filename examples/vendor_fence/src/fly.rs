@@ -10,10 +10,10 @@ use std::time::{Duration, Instant};
 use uas_guard::guard::{Guard, GuardConfig, GuardReport, Note};
 use uas_guard::trace::TraceWriter;
 use uas_guard::zones::{Zone, ZoneKind, ZoneMap};
-use uas_mavlink::gcs::{GroundStation, MissionItem};
+use uas_mavlink::gcs::{GcsError, GroundStation, MissionItem};
 use uas_mavlink::geo::LocalFrame;
 use uas_mavlink::link::Endpoint;
-use uas_mavlink::mavlink::dialects::ardupilotmega::{MavCmd, MavMissionResult, MavResult};
+use uas_mavlink::mavlink::dialects::ardupilotmega::MavMissionResult;
 use uas_mavlink::telemetry::copter_mode;
 use uas_sim::{SimConfig, SimHandle, SimState};
 
@@ -176,7 +176,8 @@ pub fn fly(f: &Flight, notes: Option<Sender<Note>>) -> Result<Outcome, String> {
     })
 }
 
-/// Upload, GUIDED, arm (refused until the autopilot's pre-arm checks pass), take off, AUTO.
+/// Upload, GUIDED, arm (refused until the autopilot's pre-arm checks pass), take off, AUTO,
+/// each a step of the library's ground station.
 fn fly_mission(gs: &mut GroundStation, f: &Flight, script: &mut Vec<String>) -> bool {
     let start = Instant::now();
     let mut say = |s: String| script.push(format!("{:6.1} s {s}", start.elapsed().as_secs_f64()));
@@ -197,36 +198,30 @@ fn fly_mission(gs: &mut GroundStation, f: &Flight, script: &mut Vec<String>) -> 
     if r != Some(MavMissionResult::MAV_MISSION_ACCEPTED) {
         return false;
     }
-    let accepted = Some(MavResult::MAV_RESULT_ACCEPTED);
-    let r = gs.set_mode(copter_mode::GUIDED);
-    say(format!("GUIDED: {r:?}"));
-    let deadline = Instant::now() + Duration::from_secs(120);
-    let arm = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
-    while gs.command(
-        MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-        arm,
-        Duration::from_secs(2),
-    ) != accepted
-    {
-        if Instant::now() > deadline {
-            say("arming refused for two minutes".into());
-            return false;
-        }
-        gs.pump(Duration::from_millis(500));
+    let said = |r: Result<(), GcsError>| match r {
+        Ok(()) => "accepted".to_string(),
+        Err(e) => e.to_string(),
+    };
+    say(format!(
+        "GUIDED: {}",
+        said(gs.enter_mode(copter_mode::GUIDED))
+    ));
+    if let Err(e) = gs.arm(Duration::from_secs(120)) {
+        say(format!("not armed within two minutes: {e}"));
+        return false;
     }
     say("armed".into());
     let alt = f.altitude_m;
-    let takeoff = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, alt];
-    let r = gs.command(MavCmd::MAV_CMD_NAV_TAKEOFF, takeoff, Duration::from_secs(2));
-    say(format!("take-off to {alt} m: {r:?}"));
-    let up = |t: &uas_mavlink::telemetry::Telemetry| {
-        t.position
-            .is_some_and(|p| p.rel_alt_m > f64::from(alt) - 1.0)
-    };
-    if r != accepted || !gs.wait(Duration::from_secs(60), up) {
+    let r = gs.takeoff(alt);
+    say(format!("take-off to {alt} m: {}", said(r.clone())));
+    if r.is_err() {
         return false;
     }
-    let r = gs.set_mode(copter_mode::AUTO);
-    say(format!("AUTO: {r:?}"));
-    r == accepted
+    if let Err(e) = gs.climb_to(alt, Duration::from_secs(60)) {
+        say(e.to_string());
+        return false;
+    }
+    let r = gs.start_mission();
+    say(format!("AUTO: {}", said(r.clone())));
+    r.is_ok()
 }

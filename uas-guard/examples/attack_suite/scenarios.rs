@@ -24,8 +24,8 @@ use uas_mavlink::policy::{SigningConfig, SigningKey};
 use uas_mavlink::telemetry::copter_mode;
 use uas_sim::{SimHandle, SimState};
 
-use crate::client::{Client, Item};
-use crate::scenario::{self, await_loop, connect_retrying, reach, replace_route, start_patrol};
+use crate::client::{Client, Deadline, Item};
+use crate::scenario::{self, await_loop, reach, replace_route, start_patrol};
 use crate::scenario::{Config, Line};
 use crate::suite::{Injected, Suite};
 
@@ -406,7 +406,12 @@ pub fn run(sc: Scenario, setup: &Setup, lines: Sender<Line>) -> Result<Run, Stri
                 let key = SigningKey::from_passphrase(GCS_PASSPHRASE);
                 Client::connect_signed(&gcs_ep, 255, 190, key, 0)
             } else {
-                connect_retrying(&gcs_ep, 255, 190, Duration::from_secs(30), &stop)
+                Client::connect_retrying(
+                    &gcs_ep,
+                    255,
+                    190,
+                    Deadline::within(Duration::from_secs(30)).or_stop(&stop),
+                )
             };
             let mut gcs = match connected {
                 Ok(c) => c,
@@ -564,7 +569,12 @@ impl Ctx<'_> {
     }
 
     fn connect(&self, ep: &Endpoint, sys: u8, comp: u8) -> Option<Client> {
-        match connect_retrying(ep, sys, comp, Duration::from_secs(30), self.stop) {
+        match Client::connect_retrying(
+            ep,
+            sys,
+            comp,
+            Deadline::within(Duration::from_secs(30)).or_stop(self.stop),
+        ) {
             Ok(c) => Some(c),
             Err(e) => {
                 self.say("attacker", format!("cannot connect on {ep}: {e}"));

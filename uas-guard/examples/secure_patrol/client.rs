@@ -3,4 +3,4 @@
 
 #![allow(unused_imports)]
 
-pub use uas_mavlink::gcs::{GroundStation as Client, MissionItem as Item};
+pub use uas_mavlink::gcs::{Deadline, GcsError, GroundStation as Client, MissionItem as Item};

@@ -16,12 +16,12 @@ use uas_guard::guard::{Guard, GuardConfig, GuardReport, NoteKind};
 use uas_guard::trace::TraceWriter;
 use uas_guard::zones::{Zone, ZoneMap};
 use uas_mavlink::link::Endpoint;
-use uas_mavlink::mavlink::dialects::ardupilotmega::{MavCmd, MavMissionResult, MavResult};
+use uas_mavlink::mavlink::dialects::ardupilotmega::MavMissionResult;
 use uas_mavlink::telemetry::copter_mode;
 use uas_mavlink::tlog::TlogWriter;
 use uas_sim::{SimConfig, SimHandle, SimState};
 
-use crate::client::{Client, Item};
+use crate::client::{Client, Deadline, GcsError, Item};
 use crate::example1::Example1;
 
 /// The config file (`examples/secure_patrol.toml`).
@@ -217,26 +217,6 @@ fn flood(ep: &Endpoint, rate: f64, stop: &AtomicBool) -> u64 {
     sent
 }
 
-/// Connects, trying again every half second for `within` (or until `stop`): a real
-/// autopilot's further ports may open late (ArduPilot SITL opens SERIAL1 and SERIAL2 only
-/// once SERIAL0 has a client). The last error when it gives up.
-pub fn connect_retrying(
-    ep: &Endpoint,
-    system_id: u8,
-    component_id: u8,
-    within: Duration,
-    stop: &AtomicBool,
-) -> Result<Client, uas_mavlink::link::LinkError> {
-    let deadline = Instant::now() + within;
-    loop {
-        match Client::connect(ep, system_id, component_id) {
-            Ok(c) => return Ok(c),
-            Err(e) if Instant::now() >= deadline || stop.load(Ordering::Relaxed) => return Err(e),
-            Err(_) => thread::sleep(Duration::from_millis(500)),
-        }
-    }
-}
-
 /// Sends a timeline line.
 pub fn say(tx: &Sender<Line>, start: Instant, who: &'static str, text: String) {
     let _ = tx.send(Line {
@@ -304,68 +284,38 @@ pub fn start_patrol(
         say("no GPS fix".into());
         return false;
     }
-    let ok = Some(MavResult::MAV_RESULT_ACCEPTED);
-    let mut r = None;
-    for _ in 0..5 {
-        r = c.set_mode(copter_mode::GUIDED);
-        if r == ok {
-            break;
-        }
-    }
-    say(format!("GUIDED: {r:?}"));
+    let said = |r: &Result<(), GcsError>| match r {
+        Ok(()) => "accepted".to_string(),
+        Err(e) => e.to_string(),
+    };
+    // A refused GUIDED shows in the arming that follows.
+    say(format!(
+        "GUIDED: {}",
+        said(&c.enter_mode(copter_mode::GUIDED))
+    ));
     // Arming is refused until the GPS has a fix (and, on ArduCopter, until its pre-arm
     // checks pass: the EKF uses GPS about 40 s after boot): try for two minutes.
-    let mut armed = false;
-    let arm_deadline = Instant::now() + Duration::from_secs(120);
-    while Instant::now() < arm_deadline {
-        if stop.load(Ordering::Relaxed) {
+    let until = |d: u64| Deadline::within(Duration::from_secs(d)).or_stop(stop);
+    match c.arm(until(120)) {
+        Ok(()) => say("ARM: accepted".into()),
+        Err(GcsError::Stopped) => return false,
+        Err(e) => {
+            say(format!("ARM: refused: {e}"));
             return false;
         }
-        let r = c.command(
-            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            Duration::from_secs(2),
-        );
-        if r == Some(MavResult::MAV_RESULT_ACCEPTED) {
-            armed = true;
-            break;
-        }
-        c.pump(Duration::from_millis(500));
     }
-    say(format!(
-        "ARM: {}",
-        if armed { "accepted" } else { "refused" }
-    ));
-    if !armed {
+    let r = c.takeoff(alt);
+    say(format!("TAKEOFF {alt} m: {}", said(&r)));
+    if r.is_err() {
         return false;
     }
-    let mut r = None;
-    for _ in 0..5 {
-        r = c.command(
-            MavCmd::MAV_CMD_NAV_TAKEOFF,
-            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, alt],
-            Duration::from_secs(2),
-        );
-        if r == ok {
-            break;
-        }
-    }
-    say(format!("TAKEOFF {alt} m: {r:?}"));
-    if !c.wait(Duration::from_secs(60), |t| {
-        t.position.is_some_and(|p| p.rel_alt_m > alt as f64 - 1.0)
-    }) {
-        say("did not reach the take-off altitude".into());
+    if let Err(e) = c.climb_to(alt, until(60)) {
+        say(format!("did not reach the take-off altitude: {e}"));
         return false;
     }
-    let mut r = None;
-    for _ in 0..5 {
-        r = c.set_mode(copter_mode::AUTO);
-        if r == ok {
-            break;
-        }
-    }
-    say(format!("AUTO: {r:?}"));
-    r == Some(MavResult::MAV_RESULT_ACCEPTED)
+    let r = c.start_mission();
+    say(format!("AUTO: {}", said(&r)));
+    r.is_ok()
 }
 
 /// Waits (pumping `c`) until the vehicle has flown one loop of `route_zones` in AUTO and is
@@ -582,7 +532,12 @@ pub fn run(opts: Options, lines: Sender<Line>) -> Result<Outcome, String> {
     let (l3, st3) = (lines.clone(), stop.clone());
     let gcs_thread = thread::spawn(move || -> bool {
         let say = |t: String| say(&l3, start, "gcs", t);
-        let mut c = match connect_retrying(&gcs_ep, 255, 190, Duration::from_secs(30), &st3) {
+        let mut c = match Client::connect_retrying(
+            &gcs_ep,
+            255,
+            190,
+            Deadline::within(Duration::from_secs(30)).or_stop(&st3),
+        ) {
             Ok(c) => c,
             Err(e) => {
                 say(format!("cannot connect: {e}"));
@@ -620,7 +575,12 @@ pub fn run(opts: Options, lines: Sender<Line>) -> Result<Outcome, String> {
         let Some(ep) = attack_ep else {
             return (None, spoofed);
         };
-        let mut c = match connect_retrying(&ep, 255, 0, Duration::from_secs(60), &st4) {
+        let mut c = match Client::connect_retrying(
+            &ep,
+            255,
+            0,
+            Deadline::within(Duration::from_secs(60)).or_stop(&st4),
+        ) {
             Ok(c) => c,
             Err(e) => {
                 say(format!("cannot connect on {ep}: {e}"));

@@ -3,14 +3,13 @@
 //! EKF allow it), take off, AUTO. Shared by the `vehicle` example and the tests of
 //! `uas-spec run`.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::thread;
-use std::time::{Duration, Instant};
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
 
-use uas_mavlink::gcs::{GroundStation, MissionItem};
+use uas_mavlink::gcs::{Deadline, GroundStation, MissionItem};
 use uas_mavlink::geo::LocalFrame;
 use uas_mavlink::link::Endpoint;
-use uas_mavlink::mavlink::dialects::ardupilotmega::{MavCmd, MavMissionResult, MavResult};
+use uas_mavlink::mavlink::dialects::ardupilotmega::MavMissionResult;
 use uas_mavlink::telemetry::copter_mode;
 
 /// Connects (retrying for `within`: the link may not listen yet) as system 255, component 190.
@@ -19,16 +18,8 @@ pub fn connect(
     within: Duration,
     stop: &AtomicBool,
 ) -> Result<GroundStation, String> {
-    let deadline = Instant::now() + within;
-    loop {
-        match GroundStation::connect(ep, 255, 190) {
-            Ok(g) => return Ok(g),
-            Err(e) if Instant::now() >= deadline || stop.load(Ordering::Relaxed) => {
-                return Err(format!("cannot connect to {ep}: {e}"))
-            }
-            Err(_) => thread::sleep(Duration::from_millis(200)),
-        }
-    }
+    GroundStation::connect_retrying(ep, 255, 190, Deadline::within(within).or_stop(stop))
+        .map_err(|e| format!("cannot connect to {ep}: {e}"))
 }
 
 /// Flies the patrol at `alt` metres, `side_m` metres square around `home`; says each step.
@@ -41,7 +32,6 @@ pub fn patrol(
     stop: &AtomicBool,
     say: &mut dyn FnMut(String),
 ) -> Result<(), String> {
-    let ok = Some(MavResult::MAV_RESULT_ACCEPTED);
     if !gs.wait(Duration::from_secs(30), |t| {
         t.heartbeats > 0 && t.position.is_some()
     }) {
@@ -68,58 +58,29 @@ pub fn patrol(
     if r != Some(MavMissionResult::MAV_MISSION_ACCEPTED) {
         return Err("the mission upload failed".into());
     }
-    let mut r = None;
-    for _ in 0..5 {
-        r = gs.set_mode(copter_mode::GUIDED);
-        if r == ok {
-            break;
-        }
-    }
-    say(format!("GUIDED: {r:?}"));
-    let deadline = Instant::now() + Duration::from_secs(120);
-    loop {
-        if stop.load(Ordering::Relaxed) || Instant::now() >= deadline {
-            return Err("arming refused".into());
-        }
-        let r = gs.command(
-            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            Duration::from_secs(2),
-        );
-        if r == ok {
-            break;
-        }
-        gs.pump(Duration::from_millis(300));
-    }
+    // A refused GUIDED shows in the arming that follows.
+    say(format!(
+        "GUIDED: {}",
+        outcome(gs.enter_mode(copter_mode::GUIDED))
+    ));
+    let until = |d: u64| Deadline::within(Duration::from_secs(d)).or_stop(stop);
+    gs.arm(until(120))
+        .map_err(|e| format!("arming refused: {e}"))?;
     say("ARM: accepted".into());
-    let mut r = None;
-    for _ in 0..5 {
-        r = gs.command(
-            MavCmd::MAV_CMD_NAV_TAKEOFF,
-            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, alt],
-            Duration::from_secs(2),
-        );
-        if r == ok {
-            break;
-        }
+    let r = gs.takeoff(alt);
+    say(format!("TAKEOFF {alt} m: {}", outcome(r.clone())));
+    r.map_err(|e| format!("take-off: {e}"))?;
+    gs.climb_to(alt, until(60))
+        .map_err(|e| format!("did not reach the take-off altitude: {e}"))?;
+    let r = gs.start_mission();
+    say(format!("AUTO: {}", outcome(r.clone())));
+    r.map_err(|e| format!("AUTO refused: {e}"))
+}
+
+/// A step's result as the timeline says it.
+fn outcome(r: Result<(), uas_mavlink::gcs::GcsError>) -> String {
+    match r {
+        Ok(()) => "accepted".into(),
+        Err(e) => e.to_string(),
     }
-    say(format!("TAKEOFF {alt} m: {r:?}"));
-    if !gs.wait(Duration::from_secs(60), |t| {
-        t.position
-            .is_some_and(|p| p.rel_alt_m > f64::from(alt) - 1.0)
-    }) {
-        return Err("did not reach the take-off altitude".into());
-    }
-    let mut r = None;
-    for _ in 0..5 {
-        r = gs.set_mode(copter_mode::AUTO);
-        if r == ok {
-            break;
-        }
-    }
-    say(format!("AUTO: {r:?}"));
-    if r != ok {
-        return Err("AUTO refused".into());
-    }
-    Ok(())
 }
