@@ -15,7 +15,8 @@
 //! * [`tlog`]: telemetry logs (`.tlog`) written and read back;
 //! * [`geo`]: east/north metres around a home position;
 //! * [`gcs`]: a scripted ground station (heartbeat, streams, commands with acks, modes,
-//!   mission upload and clear), for tests, demos and mission scripts.
+//!   mission upload and clear, and the steps of a flight: arming retried until the vehicle
+//!   accepts, take-off, climb, AUTO), for tests, demos and mission scripts.
 //!
 //! Messages are the [`mavlink`] crate's ardupilotmega dialect (which includes `common`),
 //! re-exported here. Nothing here panics on network or file input.

@@ -11,7 +11,7 @@ use std::thread;
 use std::time::Duration;
 
 use uas_mavlink::frame::{encode, Framer, LinkStats, MavHeader, MavMessage};
-use uas_mavlink::gcs::{GroundStation, MissionItem};
+use uas_mavlink::gcs::{GcsError, GroundStation, MissionItem};
 use uas_mavlink::geo::LocalFrame;
 use uas_mavlink::link::Endpoint;
 use uas_mavlink::mavlink::dialects::ardupilotmega::*;
@@ -217,4 +217,49 @@ fn a_silent_vehicle_times_every_wait_out() {
     let home = LocalFrame { lat: 0.0, lon: 0.0 };
     assert_eq!(gs.upload(home, &[MissionItem::takeoff(10.0)]), None);
     stop.store(true, Ordering::Relaxed);
+}
+
+#[test]
+fn the_steps_of_a_flight_send_their_commands_and_time_out_on_a_silent_vehicle() {
+    let (ep, seen, stop) = vehicle(true);
+    let mut gs = GroundStation::connect(&ep, 255, 190).unwrap();
+    assert!(gs.wait(Duration::from_secs(5), |t| t.heartbeats > 0));
+    gs.arm(Duration::from_secs(5)).expect("armed");
+    // The vehicle reports AUTO: the take-off switches to GUIDED first.
+    gs.takeoff(15.0).expect("take-off");
+    gs.start_mission().expect("AUTO");
+    gs.disarm(true).expect("disarmed");
+    stop.store(true, Ordering::Relaxed);
+    assert_eq!(
+        seen.lock().unwrap().commands,
+        [
+            (MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0),
+            (MavCmd::MAV_CMD_DO_SET_MODE, 1.0, copter_mode::GUIDED as f32),
+            (MavCmd::MAV_CMD_NAV_TAKEOFF, 0.0, 0.0),
+            (MavCmd::MAV_CMD_DO_SET_MODE, 1.0, copter_mode::AUTO as f32),
+            (MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 0.0, 21196.0),
+        ]
+    );
+
+    // A vehicle that sends heartbeats and answers nothing.
+    let (ep, seen, stop) = vehicle(false);
+    let mut gs = GroundStation::connect(&ep, 255, 190).unwrap();
+    assert!(gs.wait(Duration::from_secs(5), |t| t.heartbeats > 0));
+    let t = std::time::Instant::now();
+    let attempts = match gs.arm(Duration::from_millis(2500)) {
+        Err(GcsError::NoAnswer { command, attempts }) => {
+            assert_eq!(command, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM);
+            attempts
+        }
+        other => panic!("a silent vehicle: {other:?}"),
+    };
+    assert!(t.elapsed() < Duration::from_secs(6), "{:?}", t.elapsed());
+    match gs.climb_to(10.0, Duration::from_millis(200)) {
+        Err(GcsError::AltitudeNotReached { alt_m, reached_m }) => {
+            assert_eq!((alt_m, reached_m), (10.0, None));
+        }
+        other => panic!("no position: {other:?}"),
+    }
+    stop.store(true, Ordering::Relaxed);
+    assert_eq!(seen.lock().unwrap().commands.len(), attempts as usize);
 }
