@@ -310,7 +310,7 @@ pub fn start_patrol(
         return false;
     }
     if let Err(e) = c.climb_to(alt, until(60)) {
-        say(format!("did not reach the take-off altitude: {e}"));
+        say(format!("take-off: {e}"));
         return false;
     }
     let r = c.start_mission();

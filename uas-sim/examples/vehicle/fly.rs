@@ -71,7 +71,7 @@ pub fn patrol(
     say(format!("TAKEOFF {alt} m: {}", outcome(r.clone())));
     r.map_err(|e| format!("take-off: {e}"))?;
     gs.climb_to(alt, until(60))
-        .map_err(|e| format!("did not reach the take-off altitude: {e}"))?;
+        .map_err(|e| format!("take-off: {e}"))?;
     let r = gs.start_mission();
     say(format!("AUTO: {}", outcome(r.clone())));
     r.map_err(|e| format!("AUTO refused: {e}"))
