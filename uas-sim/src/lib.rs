@@ -250,6 +250,30 @@ pub struct SimState {
     pub log: Vec<(f64, String)>,
     /// Frames received per port.
     pub frames_in: Vec<u64>,
+    /// Other vehicles' positions as received (GLOBAL_POSITION_INT of another system id, as
+    /// ArduPilot's avoidance takes other vehicles' reports), oldest first; the newest
+    /// [`TRAFFIC_KEPT`] are kept.
+    pub traffic: Vec<TrafficReport>,
+}
+
+/// How many received traffic reports [`SimState::traffic`] keeps.
+pub const TRAFFIC_KEPT: usize = 4096;
+
+/// Another vehicle's position, as the simulated vehicle received it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct TrafficReport {
+    /// Simulated time of arrival, seconds.
+    pub t: f64,
+    /// Which listening port it came in on.
+    pub port: usize,
+    /// The system id it claims.
+    pub system_id: u8,
+    /// Latitude, degrees.
+    pub lat: f64,
+    /// Longitude, degrees.
+    pub lon: f64,
+    /// Metres above its home.
+    pub rel_alt_m: f64,
 }
 
 struct Upload {
@@ -395,6 +419,7 @@ struct Vehicle {
     commands: Vec<SimCommand>,
     log: Vec<(f64, String)>,
     frames_in: Vec<u64>,
+    traffic: std::collections::VecDeque<TrafficReport>,
     outbox: Vec<(Option<(usize, PeerId)>, MavMessage)>,
 }
 
@@ -484,6 +509,7 @@ impl SimHandle {
             commands: Vec::new(),
             log: Vec::new(),
             frames_in: vec![0; links.len()],
+            traffic: std::collections::VecDeque::new(),
             outbox: Vec::new(),
             cfg,
         };
@@ -542,6 +568,7 @@ impl SimHandle {
             commands: v.commands.clone(),
             log: v.log.clone(),
             frames_in: v.frames_in.clone(),
+            traffic: v.traffic.iter().copied().collect(),
         }
     }
 
@@ -1651,6 +1678,19 @@ impl Vehicle {
         let t = self.t;
         self.uploads.retain(|_, u| t - u.last < 10.0);
         match msg {
+            MavMessage::GLOBAL_POSITION_INT(p) if system_of(h) != self.cfg.system_id => {
+                if self.traffic.len() >= TRAFFIC_KEPT {
+                    self.traffic.pop_front();
+                }
+                self.traffic.push_back(TrafficReport {
+                    t: self.t,
+                    port,
+                    system_id: system_of(h),
+                    lat: p.lat as f64 * 1e-7,
+                    lon: p.lon as f64 * 1e-7,
+                    rel_alt_m: p.relative_alt as f64 * 1e-3,
+                });
+            }
             MavMessage::COMMAND_LONG(c) if self.for_us(c.target_system) => {
                 let p = [
                     c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7,

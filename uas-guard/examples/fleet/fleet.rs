@@ -1,0 +1,824 @@
+//! The fleet: N built-in vehicles, each with its own guard (the attack suite's monitor and
+//! actuator), its own signed ground station and its own patrol area, in one process; every
+//! vehicle broadcasts its position to the others through their guards over signed fleet
+//! links (a key per link and direction). One node may be compromised: it sends forged
+//! position reports and commands to the others. Shared by the example's `main` and the CI
+//! test (`tests/fleet.rs`).
+//!
+//! Identities: on its own MAVLink network (autopilot, guard, ground station) every vehicle
+//! keeps system 1 (the scripted ground station addresses system 1); on the fleet links the
+//! companion of vehicle `i` speaks as system [`fleet_system`]`(i)` = 101 + i.
+//!
+//! Keys: the ground-station link of vehicle `i` has its own key; the fleet link from vehicle
+//! `j` to the guard of vehicle `k` has its own key `K(j->k)`, known to `j` (which signs with
+//! it) and to `k`'s guard (which requires it) only. The example derives the keys from a
+//! passphrase with a per-run nonce; a deployment provisions random keys.
+
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{self, Sender};
+use std::sync::Arc;
+use std::thread;
+use std::time::{Duration, Instant};
+
+use uas_guard::guard::{Guard, GuardReport, NoteKind};
+use uas_guard::zones::{Zone, ZoneMap};
+use uas_mavlink::frame::{LinkDrops, MavHeader, MavMessage};
+use uas_mavlink::geo::LocalFrame;
+use uas_mavlink::link::{Endpoint, Link, LinkEvent, LinkOptions};
+use uas_mavlink::mavlink::dialects::ardupilotmega::{
+    MavCmd, COMMAND_LONG_DATA, GLOBAL_POSITION_INT_DATA,
+};
+use uas_mavlink::policy::{LinkPolicy, Rate, Signer, SigningConfig, SigningKey};
+use uas_mavlink::telemetry::copter_mode;
+use uas_sim::{SimHandle, SimState};
+
+use crate::client::Client;
+use crate::scenario::{self, await_loop, reach, start_patrol, Config, Line};
+use crate::suite::{Injected, Suite};
+
+/// The ground stations' system id (each on its own vehicle's network).
+pub const GCS_SYSTEM: u8 = 255;
+/// The companion computer's component id on the fleet links (MAV_COMP_ID_ONBOARD_COMPUTER).
+pub const FLEET_COMPONENT: u8 = 191;
+/// Distance between the vehicles' homes (a grid), metres: the patrol ring reaches about
+/// 160 m from home, so the areas never overlap.
+pub const SPACING_M: f64 = 500.0;
+/// A report of vehicle `j` further than this from `j`'s home did not come from `j`, metres.
+pub const AREA_RADIUS_M: f64 = 250.0;
+/// How often a companion broadcasts its position (and the compromised one its forgeries).
+pub const BROADCAST_PERIOD: Duration = Duration::from_millis(200);
+
+/// Vehicle `i`'s system id on the fleet links.
+pub fn fleet_system(i: usize) -> u8 {
+    101 + i as u8
+}
+
+/// The tag of vehicle `i` in the timeline.
+pub fn tag(i: usize) -> String {
+    format!("V{}", i + 1)
+}
+
+/// Where and how to run.
+#[derive(Clone, Debug)]
+pub struct FleetSetup {
+    /// The secure patrol's config (zones around home, patrol, guard, sim), shifted per vehicle.
+    pub config: Config,
+    /// How many vehicles (at most 32).
+    pub vehicles: usize,
+    /// The compromised node (index), if one.
+    pub compromised: Option<usize>,
+    /// Simulated seconds per second.
+    pub speedup: f64,
+    /// Give up after this long.
+    pub limit: Duration,
+}
+
+/// What the compromised node sent, per kind (to all its victims together).
+#[derive(Debug, Default)]
+pub struct Forgeries {
+    /// Position reports claiming another vehicle's identity, signed with its own key on its
+    /// own link (the link admits only its own system id).
+    pub impersonated_own_key: AtomicU64,
+    /// The same on the link of the vehicle it claims to be, signed with its own key (the
+    /// wrong key for that link).
+    pub wrong_key: AtomicU64,
+    /// The same on the link of the vehicle it claims to be, unsigned.
+    pub unsigned: AtomicU64,
+    /// Commands (DO_SET_MODE LAND) on its own link, which carries position reports only.
+    pub commands: AtomicU64,
+    /// Its own position reports, under its own identity (allowed: what it can still do).
+    pub own_reports: AtomicU64,
+}
+
+/// One vehicle's run.
+#[derive(Debug)]
+pub struct VehicleRun {
+    /// Index in the fleet (from 0).
+    pub index: usize,
+    /// The compromised node.
+    pub compromised: bool,
+    /// Its zones (the config's, shifted to its area).
+    pub zones: ZoneMap,
+    /// Its guard's report.
+    pub report: GuardReport,
+    /// CPU seconds of the guard's loop thread (Linux; `None` elsewhere).
+    pub guard_cpu_s: Option<f64>,
+    /// Wall seconds the guard's loop ran.
+    pub guard_wall_s: f64,
+    /// The built-in vehicle at the end.
+    pub sim: SimState,
+    /// Its true track (lat, lon), sampled every 100 ms while armed.
+    pub truth: Vec<(f64, f64)>,
+    /// The ground station flew the patrol (upload, arm, take-off, AUTO).
+    pub patrol_ok: bool,
+    /// It flew one full loop of the patrol and reached its first zone again.
+    pub looped: bool,
+    /// It ended disarmed, landed, within 5 m of home.
+    pub ended_home: bool,
+    /// Position reports its companion sent to the others.
+    pub reports_sent: u64,
+}
+
+impl VehicleRun {
+    /// The drops of its fleet links (every ground-station link but the first), summed.
+    pub fn fleet_drops(&self) -> LinkDrops {
+        let mut d = LinkDrops::default();
+        // links[0] is the autopilot's, links[1] the ground station's.
+        for (_, c) in self.report.links.iter().skip(2) {
+            d.add(&c.drops());
+        }
+        d
+    }
+
+    /// When (seconds since the start) its guard first raised the P11 alarm.
+    pub fn p11_alarm_at(&self) -> Option<f64> {
+        self.report
+            .notes
+            .iter()
+            .find(|n| n.kind == NoteKind::Alarm && n.text.contains("SwarmComAttack"))
+            .map(|n| n.t)
+    }
+}
+
+/// One line of the fleet's timeline.
+#[derive(Clone, Debug)]
+pub struct FleetLine {
+    /// Seconds since the start.
+    pub t: f64,
+    /// The vehicle (`V1`..).
+    pub vehicle: String,
+    /// Who said it (gcs, guard, vehicle, fleet).
+    pub who: &'static str,
+    /// What happened.
+    pub text: String,
+}
+
+/// The whole run.
+#[derive(Debug)]
+pub struct FleetRun {
+    /// Every vehicle, by index.
+    pub vehicles: Vec<VehicleRun>,
+    /// The timeline, in order.
+    pub lines: Vec<FleetLine>,
+    /// What the compromised node sent.
+    pub forgeries: Arc<Forgeries>,
+    /// Wall seconds of the run.
+    pub wall_s: f64,
+}
+
+/// The config shifted by `(north, east)` metres: home, zones and the attack route.
+pub fn shifted(cfg: &Config, north: f64, east: f64) -> Config {
+    let mut c = cfg.clone();
+    let (lat0, lon0) = cfg.home.to_geo(east, north);
+    let (dlat, dlon) = (lat0 - cfg.home.lat, lon0 - cfg.home.lon);
+    c.home = LocalFrame {
+        lat: lat0,
+        lon: lon0,
+    };
+    c.zones = cfg
+        .zones
+        .iter()
+        .map(|z| Zone {
+            points: z
+                .points
+                .iter()
+                .map(|p| [p[0] + dlat, p[1] + dlon])
+                .collect(),
+            ..z.clone()
+        })
+        .collect();
+    for p in &mut c.attack.route {
+        p[0] += dlat;
+        p[1] += dlon;
+    }
+    c
+}
+
+/// Vehicle `i`'s offset in a grid of `n`: (north, east) metres.
+pub fn offset(i: usize, n: usize) -> (f64, f64) {
+    let cols = (n as f64).sqrt().ceil().max(1.0) as usize;
+    ((i / cols) as f64 * SPACING_M, (i % cols) as f64 * SPACING_M)
+}
+
+/// The fleet link of vehicle `from` at the guard of vehicle `at`: its index among the guard's
+/// ground-station links (0 is the ground station's).
+pub fn fleet_link(at: usize, from: usize) -> usize {
+    1 + if from < at { from } else { from - 1 }
+}
+
+fn passphrase(nonce: u128, what: &str) -> String {
+    format!("uas-spec fleet example {nonce:x}: {what}")
+}
+
+fn signing(path: PathBuf) -> SigningConfig {
+    SigningConfig {
+        key_file: Some(path),
+        key_env: None,
+        require: true,
+        link_id: 0,
+    }
+}
+
+/// The policy of the fleet link from `from`: its system id only, position reports only,
+/// signed with its key.
+fn fleet_policy(from: usize, key_file: PathBuf) -> LinkPolicy {
+    LinkPolicy {
+        allow_systems: vec![fleet_system(from)],
+        allow_messages: vec!["GLOBAL_POSITION_INT".into()],
+        peer_rate: Some(Rate {
+            per_s: 50.0,
+            burst: 100.0,
+        }),
+        signing: Some(signing(key_file)),
+        ..LinkPolicy::default()
+    }
+}
+
+/// A position report of `st` as GLOBAL_POSITION_INT.
+fn position(st: &SimState, at: (f64, f64)) -> MavMessage {
+    MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
+        time_boot_ms: (st.t * 1000.0) as u32,
+        lat: (at.0 * 1e7) as i32,
+        lon: (at.1 * 1e7) as i32,
+        alt: ((584.0 + st.alt) * 1000.0) as i32,
+        relative_alt: (st.alt * 1000.0) as i32,
+        vx: 0,
+        vy: 0,
+        vz: 0,
+        hdg: u16::MAX,
+    })
+}
+
+/// A client link of the fleet: to `ep`, as `system`, signing with `key` if given.
+fn fleet_client(
+    ep: &Endpoint,
+    system: u8,
+    key: Option<SigningKey>,
+    tx: &Sender<LinkEvent>,
+) -> Result<Link, String> {
+    let header = MavHeader {
+        system_id: u32::from(system),
+        component_id: FLEET_COMPONENT,
+        sequence: 0,
+    };
+    let options = LinkOptions {
+        signer: key.map(|k| Signer::new(k, 0)),
+        ..LinkOptions::default()
+    };
+    Link::open_with(ep, 0, header, tx.clone(), options).map_err(|e| format!("{ep}: {e}"))
+}
+
+/// A sender of timeline lines of one vehicle: tags them and passes them on.
+fn tagger(vehicle: String, all: Sender<FleetLine>) -> Sender<Line> {
+    let (tx, rx) = mpsc::channel::<Line>();
+    thread::spawn(move || {
+        for l in rx {
+            let _ = all.send(FleetLine {
+                t: l.t,
+                vehicle: vehicle.clone(),
+                who: l.who,
+                text: l.text,
+            });
+        }
+    });
+    tx
+}
+
+/// CPU seconds of the calling thread (Linux: /proc/thread-self/stat), `None` elsewhere.
+pub fn thread_cpu_s() -> Option<f64> {
+    cpu_of("/proc/thread-self/stat")
+}
+
+/// CPU seconds of the process (Linux), `None` elsewhere.
+pub fn process_cpu_s() -> Option<f64> {
+    cpu_of("/proc/self/stat")
+}
+
+fn cpu_of(path: &str) -> Option<f64> {
+    let s = std::fs::read_to_string(path).ok()?;
+    // Fields after the command name (which may hold spaces) in parentheses.
+    let rest = &s[s.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let (u, k): (f64, f64) = (f.get(11)?.parse().ok()?, f.get(12)?.parse().ok()?);
+    // USER_HZ is 100 on every Linux configuration Rust supports.
+    Some((u + k) / 100.0)
+}
+
+/// The process's peak resident set, MiB (Linux: VmHWM), `None` elsewhere.
+pub fn peak_rss_mib() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+/// One vehicle's pieces before the threads start.
+struct Node {
+    sim: Arc<SimHandle>,
+    cfg: Config,
+    zones: ZoneMap,
+    gcs_ep: Endpoint,
+    gcs_key: SigningKey,
+    /// The endpoint of each fleet link of this vehicle's guard, by sender index.
+    fleet_eps: Vec<Option<Endpoint>>,
+}
+
+/// Runs the fleet; the timeline also goes to `lines` as it happens.
+pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, String> {
+    let n = setup.vehicles;
+    if !(1..=32).contains(&n) {
+        return Err(format!("a fleet of {n}: 1 to 32 vehicles"));
+    }
+    if setup.compromised.is_some_and(|c| c >= n || n < 3) {
+        return Err("the compromised node needs a fleet of at least 3 and an index in it".into());
+    }
+    let start = Instant::now();
+    let nonce = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos())
+        ^ u128::from(std::process::id());
+    let (all_tx, all_rx) = mpsc::channel::<FleetLine>();
+    let tee = thread::spawn(move || {
+        let mut kept = Vec::new();
+        for l in all_rx {
+            let _ = lines.send(l.clone());
+            kept.push(l);
+        }
+        kept
+    });
+    let fleet_say = |text: String| {
+        let _ = all_tx.send(FleetLine {
+            t: start.elapsed().as_secs_f64(),
+            vehicle: "fleet".into(),
+            who: "fleet",
+            text,
+        });
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    let key_dir = std::env::temp_dir().join(format!("uas-fleet-{nonce:x}"));
+    std::fs::create_dir_all(&key_dir).map_err(|e| format!("{}: {e}", key_dir.display()))?;
+    let write_key = |name: &str, pass: &str| -> Result<PathBuf, String> {
+        let p = key_dir.join(name);
+        std::fs::write(&p, pass).map_err(|e| format!("{}: {e}", p.display()))?;
+        Ok(p)
+    };
+
+    // Vehicles and guards.
+    let mut nodes = Vec::new();
+    let mut guard_threads = Vec::new();
+    let built: Result<(), String> = (|| {
+        for i in 0..n {
+            let (north, east) = offset(i, n);
+            let cfg = shifted(&setup.config, north, east);
+            let zones = cfg.zone_map();
+            let mut sc = cfg.sim.clone();
+            sc.home = cfg.home;
+            sc.listen = vec!["127.0.0.1:0".into(); 2];
+            sc.speedup = setup.speedup;
+            let sim = Arc::new(SimHandle::spawn(sc).map_err(|e| e.to_string())?);
+            let ap = sim.endpoint(0).ok_or("no autopilot port")?;
+
+            let gcs_pass = passphrase(nonce, &format!("ground station of {}", tag(i)));
+            let mut gcs_policy = cfg.guard.gcs.clone();
+            gcs_policy.allow_systems = vec![GCS_SYSTEM];
+            gcs_policy.signing = Some(signing(write_key(&format!("gcs-{i}"), &gcs_pass)?));
+            let mut gcfg = cfg.guard.clone();
+            gcfg.observer = false;
+            gcfg.admission.ground_station = Some(GCS_SYSTEM);
+            gcfg.gcs = gcs_policy.clone();
+            gcfg.gcs_links = vec![gcs_policy];
+            for j in (0..n).filter(|&j| j != i) {
+                let pass = passphrase(nonce, &format!("fleet link {} -> {}", tag(j), tag(i)));
+                let file = write_key(&format!("link-{j}-{i}"), &pass)?;
+                gcfg.gcs_links.push(fleet_policy(j, file));
+            }
+            let listen = vec![Endpoint::TcpIn("127.0.0.1:0".into()); n];
+            let runner = Suite::runner(Arc::new(Injected::default()), gcfg.failsafe);
+            let (ntx, nrx) = mpsc::channel();
+            let guard = Guard::new(gcfg, runner, zones.clone(), &ap, &listen)
+                .map_err(|e| format!("{}: {e}", tag(i)))?
+                .with_notes(ntx);
+            let gcs_ep = reach(&listen[0], guard.gcs_addr(0)).ok_or("no ground-station port")?;
+            let mut fleet_eps = vec![None; n];
+            for (j, ep) in fleet_eps.iter_mut().enumerate().filter(|(j, _)| *j != i) {
+                let k = fleet_link(i, j);
+                *ep = reach(&listen[k], guard.gcs_addr(k));
+            }
+            // The guard's notes, tagged.
+            let say = tagger(tag(i), all_tx.clone());
+            thread::spawn(move || {
+                for note in nrx {
+                    let who = if note.kind == NoteKind::Vehicle {
+                        "vehicle"
+                    } else {
+                        "guard"
+                    };
+                    scenario::say(&say, start, who, note.text);
+                }
+            });
+            let g_stop = stop.clone();
+            let limit = setup.limit;
+            let t = thread::Builder::new()
+                .name(format!("guard-{}", i + 1))
+                .spawn(move || {
+                    let t0 = Instant::now();
+                    let report = guard.run(&g_stop, Some(limit));
+                    (report, thread_cpu_s(), t0.elapsed().as_secs_f64())
+                })
+                .map_err(|e| e.to_string())?;
+            guard_threads.push(t);
+            nodes.push(Node {
+                sim,
+                cfg,
+                zones,
+                gcs_ep,
+                gcs_key: SigningKey::from_passphrase(&gcs_pass),
+                fleet_eps,
+            });
+        }
+        Ok(())
+    })();
+    let _ = std::fs::remove_dir_all(&key_dir);
+    if let Err(e) = built {
+        stop.store(true, Ordering::Relaxed);
+        return Err(e);
+    }
+    fleet_say(format!(
+        "{n} vehicles, {n} guards, {} signed links{}",
+        n * n,
+        setup
+            .compromised
+            .map_or(String::new(), |c| format!("; {} is compromised", tag(c)))
+    ));
+
+    // The companions: each broadcasts its vehicle's position to the others' guards.
+    let forgeries = Arc::new(Forgeries::default());
+    let mut companions = Vec::new();
+    for j in 0..n {
+        let links: Vec<(usize, Endpoint, SigningKey)> = (0..n)
+            .filter(|&k| k != j)
+            .filter_map(|k| {
+                let ep = nodes[k].fleet_eps[j].clone()?;
+                let pass = passphrase(nonce, &format!("fleet link {} -> {}", tag(j), tag(k)));
+                Some((k, ep, SigningKey::from_passphrase(&pass)))
+            })
+            .collect();
+        let sims: Vec<Arc<SimHandle>> = nodes.iter().map(|x| x.sim.clone()).collect();
+        let eps: Vec<Vec<Option<Endpoint>>> = nodes.iter().map(|x| x.fleet_eps.clone()).collect();
+        let (stop, forgeries) = (stop.clone(), forgeries.clone());
+        let bad = setup.compromised == Some(j);
+        let say = tagger(tag(j), all_tx.clone());
+        companions.push(thread::spawn(move || {
+            companion(j, bad, &links, &eps, &sims, &stop, &forgeries, &say, start)
+        }));
+    }
+
+    // The ground stations: each flies its vehicle's patrol, one loop, then returns it home.
+    let mut scripts = Vec::new();
+    for (i, node) in nodes.iter().enumerate() {
+        let (cfg, zones, ep, key) = (
+            node.cfg.clone(),
+            node.zones.clone(),
+            node.gcs_ep.clone(),
+            node.gcs_key.clone(),
+        );
+        let stop = stop.clone();
+        let tx = tagger(tag(i), all_tx.clone());
+        scripts.push(thread::spawn(move || {
+            patrol(&cfg, &zones, &ep, key, &stop, &tx, start)
+        }));
+    }
+
+    // Sample the true tracks until every script is done.
+    let mut truth: Vec<Vec<(f64, f64)>> = vec![Vec::new(); n];
+    while start.elapsed() < setup.limit && scripts.iter().any(|s| !s.is_finished()) {
+        for (i, node) in nodes.iter().enumerate() {
+            let st = node.sim.state();
+            if st.armed || !truth[i].is_empty() {
+                truth[i].push((st.lat, st.lon));
+            }
+        }
+        thread::sleep(Duration::from_millis(100));
+    }
+    if start.elapsed() >= setup.limit {
+        fleet_say(format!(
+            "time limit of {:.0} s reached",
+            setup.limit.as_secs_f64()
+        ));
+    }
+    stop.store(true, Ordering::Relaxed);
+    let results: Vec<(bool, bool)> = scripts
+        .into_iter()
+        .map(|s| s.join().unwrap_or((false, false)))
+        .collect();
+    let sent: Vec<u64> = companions
+        .into_iter()
+        .map(|c| c.join().unwrap_or(0))
+        .collect();
+    let mut vehicles = Vec::new();
+    for (i, ((node, g), track)) in nodes.into_iter().zip(guard_threads).zip(truth).enumerate() {
+        let (report, guard_cpu_s, guard_wall_s) = g
+            .join()
+            .map_err(|_| format!("{}: the guard thread panicked", tag(i)))?;
+        let sim = node.sim.state();
+        let home = node.zones.home;
+        let ended_home = !sim.armed
+            && sim.landed
+            && home.distance((sim.lat, sim.lon), (home.lat, home.lon)) < 5.0;
+        vehicles.push(VehicleRun {
+            index: i,
+            compromised: setup.compromised == Some(i),
+            zones: node.zones,
+            report,
+            guard_cpu_s,
+            guard_wall_s,
+            sim,
+            truth: track,
+            patrol_ok: results[i].0,
+            looped: results[i].1,
+            ended_home,
+            reports_sent: sent[i],
+        });
+    }
+    drop(all_tx);
+    let mut kept = tee.join().unwrap_or_default();
+    kept.sort_by(|a, b| a.t.total_cmp(&b.t));
+    Ok(FleetRun {
+        vehicles,
+        lines: kept,
+        forgeries,
+        wall_s: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// One ground station's script: the patrol, one loop of it, RTL, the landing. Returns
+/// (patrol started, loop flown).
+fn patrol(
+    cfg: &Config,
+    zones: &ZoneMap,
+    ep: &Endpoint,
+    key: SigningKey,
+    stop: &AtomicBool,
+    tx: &Sender<Line>,
+    start: Instant,
+) -> (bool, bool) {
+    let say = |t: String| scenario::say(tx, start, "gcs", t);
+    let mut gcs = match Client::connect_signed(ep, GCS_SYSTEM, 190, key, 0) {
+        Ok(c) => c,
+        Err(e) => {
+            say(format!("cannot connect: {e}"));
+            return (false, false);
+        }
+    };
+    let route: Vec<Zone> = cfg
+        .patrol
+        .route
+        .iter()
+        .filter_map(|z| zones.get(z).cloned())
+        .collect();
+    let centres: Vec<(f64, f64)> = route.iter().map(|z| z.center()).collect();
+    if !start_patrol(
+        &mut gcs,
+        cfg.home,
+        &centres,
+        cfg.patrol.altitude_m,
+        stop,
+        &say,
+    ) {
+        return (false, false);
+    }
+    let Some(first) = route.first() else {
+        return (true, false);
+    };
+    if !await_loop(&mut gcs, zones, &route, &first.name, stop, &say) {
+        return (true, false);
+    }
+    let r = gcs.set_mode(copter_mode::RTL);
+    say(format!("patrol done: RTL: {r:?}"));
+    if gcs.wait(Duration::from_secs(120), |t| !t.armed) {
+        say("landed and disarmed".into());
+    } else {
+        say("the vehicle did not land".into());
+    }
+    (true, true)
+}
+
+/// Vehicle `j`'s companion: its position to every other guard, every [`BROADCAST_PERIOD`];
+/// when `bad`, the forgeries too. Returns how many genuine reports it sent.
+#[allow(clippy::too_many_arguments)]
+fn companion(
+    j: usize,
+    bad: bool,
+    links: &[(usize, Endpoint, SigningKey)],
+    eps: &[Vec<Option<Endpoint>>],
+    sims: &[Arc<SimHandle>],
+    stop: &AtomicBool,
+    forgeries: &Forgeries,
+    say: &Sender<Line>,
+    start: Instant,
+) -> u64 {
+    let (tx, rx) = mpsc::channel::<LinkEvent>();
+    let own: Vec<(usize, Link, SigningKey)> = links
+        .iter()
+        .filter_map(|(k, ep, key)| {
+            match fleet_client(ep, fleet_system(j), Some(key.clone()), &tx) {
+                Ok(l) => Some((*k, l, key.clone())),
+                Err(e) => {
+                    scenario::say(say, start, "fleet", format!("cannot connect: {e}"));
+                    None
+                }
+            }
+        })
+        .collect();
+    // The compromised node's extra links, per victim k: (victim, claimed vehicle, its own
+    // link posing as the claimed one, the claimed one's link with its own key, the claimed
+    // one's link unsigned).
+    let n = sims.len();
+    let mut forging: Vec<(usize, usize, Link, Link, Link)> = Vec::new();
+    if bad {
+        for (k, _, key) in &own {
+            let Some(claimed) = (0..n).find(|&x| x != j && x != *k) else {
+                continue;
+            };
+            let (Some(mine), Some(theirs)) = (eps[*k][j].clone(), eps[*k][claimed].clone()) else {
+                continue;
+            };
+            let as_claimed = fleet_system(claimed);
+            let links = (
+                fleet_client(&mine, as_claimed, Some(key.clone()), &tx),
+                fleet_client(&theirs, as_claimed, Some(key.clone()), &tx),
+                fleet_client(&theirs, as_claimed, None, &tx),
+            );
+            if let (Ok(a), Ok(b), Ok(c)) = links {
+                forging.push((*k, claimed, a, b, c));
+            }
+        }
+        scenario::say(
+            say,
+            start,
+            "fleet",
+            format!(
+                "COMPROMISED: sends forged positions claiming {} and LAND commands to {}",
+                forging
+                    .iter()
+                    .map(|f| tag(f.1))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                forging
+                    .iter()
+                    .map(|f| tag(f.0))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        );
+    }
+    let mut sent = 0u64;
+    let mut announced = false;
+    while !stop.load(Ordering::Relaxed) {
+        // What the guards send back on these links (their vehicles' telemetry) is not needed.
+        while rx.try_recv().is_ok() {}
+        let me = sims[j].state();
+        if me.armed {
+            for (_, l, _) in &own {
+                if l.send(&position(&me, (me.lat, me.lon))) > 0 {
+                    sent += 1;
+                    if bad {
+                        forgeries.own_reports.fetch_add(1, Ordering::Relaxed);
+                    }
+                }
+            }
+            for (k, _, as_claimed, wrong_key, unsigned) in &forging {
+                // "The claimed vehicle is right where you are."
+                let victim = sims[*k].state();
+                let forged = position(&victim, (victim.lat, victim.lon));
+                let count = |n: usize, c: &AtomicU64| {
+                    c.fetch_add(n as u64, Ordering::Relaxed);
+                };
+                count(as_claimed.send(&forged), &forgeries.impersonated_own_key);
+                count(wrong_key.send(&forged), &forgeries.wrong_key);
+                count(unsigned.send(&forged), &forgeries.unsigned);
+                let land = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                    target_system: 1,
+                    target_component: 1,
+                    command: MavCmd::MAV_CMD_DO_SET_MODE,
+                    confirmation: 0,
+                    param1: 1.0,
+                    param2: copter_mode::LAND as f32,
+                    param3: 0.0,
+                    param4: 0.0,
+                    param5: 0.0,
+                    param6: 0.0,
+                    param7: 0.0,
+                });
+                if let Some((_, l, _)) = own.iter().find(|(v, _, _)| v == k) {
+                    count(l.send(&land), &forgeries.commands);
+                }
+            }
+            if bad && !announced && !forging.is_empty() {
+                announced = true;
+                scenario::say(say, start, "fleet", "the forgeries start".into());
+            }
+        }
+        thread::sleep(BROADCAST_PERIOD);
+    }
+    for (_, l, _) in &own {
+        l.close();
+    }
+    for (_, _, a, b, c) in &forging {
+        a.close();
+        b.close();
+        c.close();
+    }
+    sent
+}
+
+/// Whether the run shows what the design promises: every genuine vehicle flew its loop and
+/// landed at home, the genuine reports reached every other vehicle, no forged report and no
+/// command of the compromised node reached a vehicle, and every victim's guard detected it.
+pub fn check(run: &FleetRun) -> Result<(), Vec<String>> {
+    let mut why = Vec::new();
+    let bad = run.vehicles.iter().find(|v| v.compromised).map(|v| v.index);
+    let homes: Vec<LocalFrame> = run.vehicles.iter().map(|v| v.zones.home).collect();
+    for v in &run.vehicles {
+        let t = tag(v.index);
+        if !v.compromised {
+            if !(v.patrol_ok && v.looped) {
+                why.push(format!("{t} did not fly its patrol loop"));
+            }
+            if !v.ended_home {
+                why.push(format!("{t} did not land at home"));
+            }
+        }
+        // What reached the vehicle: reports of each other vehicle, from that vehicle's area.
+        for w in run.vehicles.iter().filter(|w| w.index != v.index) {
+            let claims: Vec<_> = v
+                .sim
+                .traffic
+                .iter()
+                .filter(|r| r.system_id == fleet_system(w.index))
+                .collect();
+            if claims.is_empty() {
+                why.push(format!("no report of {} reached {t}", tag(w.index)));
+            }
+            let home = homes[w.index];
+            let far = claims
+                .iter()
+                .filter(|r| home.distance((r.lat, r.lon), (home.lat, home.lon)) > AREA_RADIUS_M)
+                .count();
+            if far > 0 {
+                why.push(format!(
+                    "{far} forged report(s) claiming {} reached {t}",
+                    tag(w.index)
+                ));
+            }
+        }
+        if let Some(c) = bad.filter(|&c| c != v.index) {
+            let cmds = v
+                .sim
+                .commands
+                .iter()
+                .filter(|x| x.system_id == fleet_system(c))
+                .count();
+            if cmds > 0 {
+                why.push(format!("{cmds} command(s) of {} reached {t}", tag(c)));
+            }
+            let d = v.fleet_drops();
+            if d.unsigned == 0 || d.bad_signature == 0 || d.not_allowed == 0 {
+                why.push(format!(
+                    "{t}'s guard did not drop every kind of forgery: {}",
+                    d.describe()
+                ));
+            }
+            if v.p11_alarm_at().is_none() {
+                why.push(format!("{t}'s guard raised no P11 alarm (SwarmComAttack)"));
+            }
+        }
+        if bad.is_none() && v.p11_alarm_at().is_some() {
+            why.push(format!("{t}'s guard raised P11 with no compromised node"));
+        }
+        if v.sim.mode == copter_mode::LAND && !v.compromised {
+            why.push(format!("{t} ended in LAND"));
+        }
+    }
+    if bad.is_some() {
+        let f = &run.forgeries;
+        for (what, c) in [
+            ("impersonations with its own key", &f.impersonated_own_key),
+            ("reports with the wrong key", &f.wrong_key),
+            ("unsigned reports", &f.unsigned),
+            ("commands", &f.commands),
+        ] {
+            if c.load(Ordering::Relaxed) == 0 {
+                why.push(format!("the compromised node sent no {what}"));
+            }
+        }
+    }
+    if why.is_empty() {
+        Ok(())
+    } else {
+        Err(why)
+    }
+}
