@@ -90,6 +90,11 @@ pub struct GuardConfig {
     /// Per ground-station link, in the order of the links: a policy that replaces `gcs` for
     /// that link (`[[guard.gcs_links]]`).
     pub gcs_links: Vec<LinkPolicy>,
+    /// Ground-station links (by index, from 0) that only bring frames in: the guard forwards
+    /// neither the vehicle's telemetry nor its own heartbeats and texts to them. For links
+    /// whose peers are not ground stations, such as the other vehicles' position reports in
+    /// a fleet (`uas-guard/examples/fleet`). Default: none.
+    pub inbound_only_links: Vec<usize>,
     /// What may pass the autopilot link (`[guard.autopilot]`); with a `signing` table the
     /// guard signs everything it sends to the autopilot and checks what the autopilot signs.
     pub autopilot: LinkPolicy,
@@ -150,6 +155,7 @@ impl Default for GuardConfig {
             stream_rate_hz: 4,
             gcs: LinkPolicy::ground_station(),
             gcs_links: Vec::new(),
+            inbound_only_links: Vec::new(),
             autopilot: LinkPolicy::default(),
             queue: 4096,
             admission: Admission::default(),
@@ -837,10 +843,20 @@ impl<M: Machines> Guard<M> {
             }
         }
         if !self.config.observer && !ours {
-            for l in &self.gcs {
+            for l in self.outbound_links() {
                 l.send_raw(&frame.raw);
             }
         }
+    }
+
+    /// The ground-station links the vehicle's telemetry goes to (all but the inbound-only).
+    fn outbound_links(&self) -> impl Iterator<Item = &Link> {
+        let skip = &self.config.inbound_only_links;
+        self.gcs
+            .iter()
+            .enumerate()
+            .filter(move |(i, _)| !skip.contains(i))
+            .map(|(_, l)| l)
     }
 
     fn addressed_to_us(&self, system: u8, component: u8) -> bool {
@@ -1301,7 +1317,7 @@ impl<M: Machines> Guard<M> {
                 mavlink_version: 3,
             });
             self.autopilot.send(&hb);
-            for l in &self.gcs {
+            for l in self.outbound_links() {
                 l.send(&hb);
             }
         }
@@ -1506,7 +1522,7 @@ impl<M: Machines> Guard<M> {
             text: t.into(),
             ..Default::default()
         });
-        for l in &self.gcs {
+        for l in self.outbound_links() {
             l.send(&msg);
         }
     }

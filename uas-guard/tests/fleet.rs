@@ -124,6 +124,8 @@ fn without_a_compromised_node_nothing_is_dropped_and_no_alarm_rises() {
     let run = fly(None);
     for v in &run.vehicles {
         assert!(v.fleet_drops().is_zero(), "{:?}", v.fleet_drops());
+        // The fleet links are inbound only: no guard sent its vehicle's telemetry on them.
+        assert_eq!(v.frames_back, 0);
         assert!(v.report.alarms.is_empty(), "{:?}", v.report.alarms);
         // Every vehicle heard every other: each report its companion sent to this one's guard
         // (half of what it sent, to two guards) arrived, but for the last few in flight.

@@ -120,6 +120,9 @@ pub struct VehicleRun {
     pub ended_home: bool,
     /// Position reports its companion sent to the others.
     pub reports_sent: u64,
+    /// Frames its companion received from the others' guards (none: the fleet links are
+    /// inbound only, `GuardConfig::inbound_only_links`).
+    pub frames_back: u64,
 }
 
 impl VehicleRun {
@@ -131,6 +134,13 @@ impl VehicleRun {
             d.add(&c.drops());
         }
         d
+    }
+
+    /// The tick rate its guard held while the vehicle reported its position: ticks per
+    /// second between the first and the last point of the guard's track.
+    pub fn tick_rate(&self) -> Option<f64> {
+        let (a, b) = (self.report.track.first()?, self.report.track.last()?);
+        (b.t > a.t).then(|| (b.tick - a.tick) as f64 / (b.t - a.t))
     }
 
     /// When (seconds since the start) its guard first raised the P11 alarm.
@@ -167,6 +177,65 @@ pub struct FleetRun {
     pub forgeries: Arc<Forgeries>,
     /// Wall seconds of the run.
     pub wall_s: f64,
+    /// CPU seconds of the process's threads from the start until the patrols were done, by
+    /// kind of thread (Linux; empty elsewhere): see [`ThreadCpu`].
+    pub threads: ThreadCpu,
+}
+
+/// CPU seconds by kind of thread (their names), over one run.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ThreadCpu {
+    /// The guards' loops (`guard-N`): the monitor, the actuator, the admission, the routing.
+    pub guards: f64,
+    /// The built-in vehicles' physics and MAVLink (`sim-vehicle`).
+    pub sims: f64,
+    /// Every link's reader and writer threads (`link-*`): the guards', the vehicles', the
+    /// ground stations' and the companions'.
+    pub links: f64,
+    /// Everything else still running at the end (companions, ground stations, the sampler).
+    pub other: f64,
+}
+
+/// Every thread of the process: id -> (name, CPU seconds) (Linux; empty elsewhere).
+fn task_cpu() -> std::collections::HashMap<u64, (String, f64)> {
+    let mut out = std::collections::HashMap::new();
+    let Ok(dir) = std::fs::read_dir("/proc/self/task") else {
+        return out;
+    };
+    for e in dir.flatten() {
+        let Some(tid) = e.file_name().to_str().and_then(|s| s.parse::<u64>().ok()) else {
+            continue;
+        };
+        let base = e.path();
+        let name = std::fs::read_to_string(base.join("comm")).unwrap_or_default();
+        if let Some(cpu) = base.join("stat").to_str().and_then(cpu_of) {
+            out.insert(tid, (name.trim().to_string(), cpu));
+        }
+    }
+    out
+}
+
+/// The CPU the threads used between two [`task_cpu`] snapshots, by kind.
+fn thread_cpu_since(
+    before: &std::collections::HashMap<u64, (String, f64)>,
+    after: &std::collections::HashMap<u64, (String, f64)>,
+) -> ThreadCpu {
+    let mut t = ThreadCpu::default();
+    for (tid, (name, cpu)) in after {
+        let used = cpu - before.get(tid).map_or(0.0, |b| b.1);
+        // Thread names are cut to 15 bytes: `guard-12`, `sim-vehicle`, `link-3-client-1`.
+        let slot = if name.starts_with("guard-") {
+            &mut t.guards
+        } else if name == "sim-vehicle" {
+            &mut t.sims
+        } else if name.starts_with("link-") {
+            &mut t.links
+        } else {
+            &mut t.other
+        };
+        *slot += used.max(0.0);
+    }
+    t
 }
 
 /// The config shifted by `(north, east)` metres: home, zones and the attack route.
@@ -336,6 +405,7 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
         return Err("the compromised node needs a fleet of at least 3 and an index in it".into());
     }
     let start = Instant::now();
+    let cpu_before = task_cpu();
     let nonce = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos())
@@ -390,6 +460,9 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
             gcfg.admission.ground_station = Some(GCS_SYSTEM);
             gcfg.gcs = gcs_policy.clone();
             gcfg.gcs_links = vec![gcs_policy];
+            // The fleet links bring the others' reports in; the vehicle's telemetry goes to
+            // its own ground station only.
+            gcfg.inbound_only_links = (1..n).collect();
             for j in (0..n).filter(|&j| j != i) {
                 let pass = passphrase(nonce, &format!("fleet link {} -> {}", tag(j), tag(i)));
                 let file = write_key(&format!("link-{j}-{i}"), &pass)?;
@@ -509,14 +582,15 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
             setup.limit.as_secs_f64()
         ));
     }
+    let threads = thread_cpu_since(&cpu_before, &task_cpu());
     stop.store(true, Ordering::Relaxed);
     let results: Vec<(bool, bool)> = scripts
         .into_iter()
         .map(|s| s.join().unwrap_or((false, false)))
         .collect();
-    let sent: Vec<u64> = companions
+    let sent: Vec<(u64, u64)> = companions
         .into_iter()
-        .map(|c| c.join().unwrap_or(0))
+        .map(|c| c.join().unwrap_or((0, 0)))
         .collect();
     let mut vehicles = Vec::new();
     for (i, ((node, g), track)) in nodes.into_iter().zip(guard_threads).zip(truth).enumerate() {
@@ -540,7 +614,8 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
             patrol_ok: results[i].0,
             looped: results[i].1,
             ended_home,
-            reports_sent: sent[i],
+            reports_sent: sent[i].0,
+            frames_back: sent[i].1,
         });
     }
     drop(all_tx);
@@ -551,6 +626,7 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
         lines: kept,
         forgeries,
         wall_s: start.elapsed().as_secs_f64(),
+        threads,
     })
 }
 
@@ -607,7 +683,8 @@ fn patrol(
 }
 
 /// Vehicle `j`'s companion: its position to every other guard, every [`BROADCAST_PERIOD`];
-/// when `bad`, the forgeries too. Returns how many genuine reports it sent.
+/// when `bad`, the forgeries too. Returns how many genuine reports it sent and how many
+/// frames the guards sent it back.
 #[allow(clippy::too_many_arguments)]
 fn companion(
     j: usize,
@@ -619,7 +696,7 @@ fn companion(
     forgeries: &Forgeries,
     say: &Sender<Line>,
     start: Instant,
-) -> u64 {
+) -> (u64, u64) {
     let (tx, rx) = mpsc::channel::<LinkEvent>();
     let own: Vec<(usize, Link, SigningKey)> = links
         .iter()
@@ -675,11 +752,15 @@ fn companion(
             ),
         );
     }
-    let mut sent = 0u64;
+    let (mut sent, mut received) = (0u64, 0u64);
     let mut announced = false;
     while !stop.load(Ordering::Relaxed) {
-        // What the guards send back on these links (their vehicles' telemetry) is not needed.
-        while rx.try_recv().is_ok() {}
+        // The guards send nothing on these links (inbound only); counted if they did.
+        while let Ok(ev) = rx.try_recv() {
+            if matches!(ev, LinkEvent::Frame { .. }) {
+                received += 1;
+            }
+        }
         let me = sims[j].state();
         if me.armed {
             for (_, l, _) in &own {
@@ -732,7 +813,7 @@ fn companion(
         b.close();
         c.close();
     }
-    sent
+    (sent, received)
 }
 
 /// Whether the run shows what the design promises: every genuine vehicle flew its loop and

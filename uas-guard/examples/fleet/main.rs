@@ -44,6 +44,8 @@ usage: fleet [OPTIONS]
   --speedup X        simulated seconds per second (default 10)
   --duration S       time limit (default 240)
   -q                 no timeline, the table only
+  -v                 the whole timeline (the vehicles' boot texts, every link and every
+                     repeated alarm or drop note too)
   -h, --help         this text
 ";
 
@@ -53,7 +55,7 @@ fn main() -> ExitCode {
     let mut config = root.join("examples/secure_patrol.toml");
     let mut out = root.join("target/fleet");
     let (mut n, mut compromised, mut bench) = (3usize, None::<usize>, None::<Vec<usize>>);
-    let (mut speedup, mut duration, mut quiet) = (10.0, 240.0, false);
+    let (mut speedup, mut duration, mut quiet, mut verbose) = (10.0, 240.0, false, false);
     let mut args = std::env::args().skip(1);
     let num = |s: Option<String>, flag: &str| -> Result<f64, String> {
         let s = s.ok_or(format!("{flag} needs a number"))?;
@@ -88,6 +90,7 @@ fn main() -> ExitCode {
                 "--speedup" => speedup = num(args.next(), "--speedup")?,
                 "--duration" => duration = num(args.next(), "--duration")?,
                 "-q" => quiet = true,
+                "-v" => verbose = true,
                 "-h" | "--help" => {
                     print!("{USAGE}");
                     std::process::exit(0);
@@ -139,8 +142,9 @@ fn main() -> ExitCode {
     );
     let (tx, rx) = mpsc::channel::<FleetLine>();
     let printer = std::thread::spawn(move || {
+        let mut seen = std::collections::HashSet::new();
         for l in rx {
-            if !quiet {
+            if !quiet && (verbose || notable(&l, &mut seen)) {
                 println!("{:>6.1}s  {:<5} {:<8} {}", l.t, l.vehicle, l.who, l.text);
             }
         }
@@ -172,6 +176,25 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Whether a line belongs in the short timeline: not the vehicles' boot texts nor the links
+/// coming up, and an alarm or a drop note only the first time per vehicle (the report and
+/// the table count them all).
+fn notable(l: &FleetLine, seen: &mut std::collections::HashSet<String>) -> bool {
+    let t = &l.text;
+    if l.who == "vehicle" && t.starts_with("vehicle says") && !t.contains("Disarming") {
+        return false;
+    }
+    if t.contains(" connected") || t.starts_with("guard on ") {
+        return false;
+    }
+    if t.starts_with("ALARM") || t.contains("dropped") {
+        // The same note but for its numbers.
+        let key: String = t.chars().filter(|c| !c.is_ascii_digit()).collect();
+        return seen.insert(format!("{} {key}", l.vehicle));
+    }
+    true
 }
 
 /// The per-vehicle table: patrol, what its guard dropped on the fleet links, its P11 alarm.
@@ -215,7 +238,7 @@ fn print_table(run: &FleetRun) {
             },
             v.p11_alarm_at()
                 .map_or("-".to_string(), |t| format!("{t:.1}s")),
-            v.report.ticks as f64 / v.guard_wall_s.max(1e-9),
+            v.tick_rate().unwrap_or(0.0),
         );
     }
     let f = &run.forgeries;
@@ -315,8 +338,8 @@ fn run_bench(sizes: &[usize], setup: &dyn Fn(usize, Option<usize>) -> FleetSetup
             .collect::<Vec<_>>()
             .join(" ")
     );
-    println!("| vehicles | wall s | process CPU s | CPU s / vehicle | guard loop CPU s / vehicle (mean, max) | guard CPU % of one core / vehicle | ticks/s configured | ticks/s worst guard | tick max us (worst) | peak RSS MiB | patrols done |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| vehicles | wall s | process CPU s | per vehicle, CPU % of one core: guard loop (mean / max) | vehicle sim | links (all) | other | ticks/s configured | ticks/s worst guard | tick max us, worst | peak RSS MiB | patrols done |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut ok = true;
     for &n in sizes {
         let s = setup(n, None);
@@ -336,19 +359,19 @@ fn run_bench(sizes: &[usize], setup: &dyn Fn(usize, Option<usize>) -> FleetSetup
             }
         };
         let cpu = cpu0.zip(cpu1).map(|(a, b)| b - a);
-        let g: Vec<f64> = run.vehicles.iter().filter_map(|v| v.guard_cpu_s).collect();
-        let g_mean = g.iter().sum::<f64>() / g.len().max(1) as f64;
-        let g_max = g.iter().copied().fold(0.0, f64::max);
-        let g_pct = run
+        // Percent of one core per vehicle, over the run's wall time.
+        let pct = |cpu_s: f64| cpu_s / run.wall_s.max(1e-9) / n as f64 * 100.0;
+        let g: Vec<f64> = run
             .vehicles
             .iter()
             .filter_map(|v| Some(v.guard_cpu_s? / v.guard_wall_s.max(1e-9) * 100.0))
-            .sum::<f64>()
-            / n as f64;
+            .collect();
+        let g_mean = g.iter().sum::<f64>() / g.len().max(1) as f64;
+        let g_max = g.iter().copied().fold(0.0, f64::max);
         let worst = run
             .vehicles
             .iter()
-            .map(|v| v.report.ticks as f64 / v.guard_wall_s.max(1e-9))
+            .map(|v| v.tick_rate().unwrap_or(0.0))
             .fold(f64::INFINITY, f64::min);
         let tick_max = run
             .vehicles
@@ -361,13 +384,15 @@ fn run_bench(sizes: &[usize], setup: &dyn Fn(usize, Option<usize>) -> FleetSetup
             .filter(|v| v.looped && v.ended_home)
             .count();
         ok &= done == n;
-        let opt = |x: Option<f64>| x.map_or("n/a".to_string(), |v| format!("{v:.2}"));
+        let th = run.threads;
         println!(
-            "| {n} | {:.1} | {} | {} | {g_mean:.3}, {g_max:.3} | {g_pct:.2} | {hz:.0} | {worst:.2} | {tick_max:.0} | {} | {done}/{n} |",
+            "| {n} | {:.1} | {} | {g_mean:.2} / {g_max:.2} | {:.2} | {:.2} | {:.2} | {hz:.0} | {worst:.2} | {tick_max:.0} | {} | {done}/{n} |",
             run.wall_s,
-            opt(cpu),
-            opt(cpu.map(|c| c / n as f64)),
-            opt(fleet::peak_rss_mib()),
+            cpu.map_or("n/a".to_string(), |c| format!("{c:.2}")),
+            pct(th.sims),
+            pct(th.links),
+            pct(th.other),
+            fleet::peak_rss_mib().map_or("n/a".to_string(), |m| format!("{m:.1}")),
         );
     }
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
