@@ -178,8 +178,15 @@ pub struct FleetRun {
     /// Wall seconds of the run.
     pub wall_s: f64,
     /// CPU seconds of the process's threads from the start until the patrols were done, by
-    /// kind of thread (Linux; empty elsewhere): see [`ThreadCpu`].
+    /// kind of thread, sampled every 2 s (a thread that ended loses at most its last two
+    /// seconds; Linux; zero elsewhere): see [`ThreadCpu`].
     pub threads: ThreadCpu,
+    /// CPU seconds of the whole process from the start until the patrols were done (the
+    /// set-up included, the shut-down not; Linux).
+    pub process_cpu_flight_s: Option<f64>,
+    /// CPU seconds of the whole process for the set-up: the vehicles, the guards and their
+    /// links up, before the companions and the ground stations start (Linux).
+    pub process_cpu_setup_s: Option<f64>,
 }
 
 /// CPU seconds by kind of thread (their names), over one run.
@@ -192,7 +199,8 @@ pub struct ThreadCpu {
     /// Every link's reader and writer threads (`link-*`): the guards', the vehicles', the
     /// ground stations' and the companions'.
     pub links: f64,
-    /// Everything else still running at the end (companions, ground stations, the sampler).
+    /// Everything else: the companions, the ground stations' scripts, the timeline, the
+    /// sampler (the main thread).
     pub other: f64,
 }
 
@@ -206,10 +214,22 @@ fn task_cpu() -> std::collections::HashMap<u64, (String, f64)> {
         let Some(tid) = e.file_name().to_str().and_then(|s| s.parse::<u64>().ok()) else {
             continue;
         };
-        let base = e.path();
-        let name = std::fs::read_to_string(base.join("comm")).unwrap_or_default();
-        if let Some(cpu) = base.join("stat").to_str().and_then(cpu_of) {
-            out.insert(tid, (name.trim().to_string(), cpu));
+        let Ok(stat) = std::fs::read_to_string(e.path().join("stat")) else {
+            continue;
+        };
+        // `tid (name) state ...`: the name as the kernel keeps it (at most 15 bytes).
+        let (Some(a), Some(b)) = (stat.find('('), stat.rfind(')')) else {
+            continue;
+        };
+        // The time on a CPU as the scheduler counts it, nanoseconds (`stat`'s utime and stime
+        // are sampled at the timer tick and miss threads that wake for microseconds).
+        let on_cpu = std::fs::read_to_string(e.path().join("schedstat"))
+            .ok()
+            .and_then(|t| t.split_whitespace().next()?.parse::<f64>().ok());
+        if let Some(ns) = on_cpu {
+            out.insert(tid, (stat[a + 1..b].to_string(), ns * 1e-9));
+        } else if let Some(cpu) = cpu_fields(&stat) {
+            out.insert(tid, (stat[a + 1..b].to_string(), cpu));
         }
     }
     out
@@ -356,9 +376,14 @@ fn tagger(vehicle: String, all: Sender<FleetLine>) -> Sender<Line> {
     tx
 }
 
-/// CPU seconds of the calling thread (Linux: /proc/thread-self/stat), `None` elsewhere.
+/// CPU seconds of the calling thread (Linux: the scheduler's count in
+/// /proc/thread-self/schedstat, else the tick-sampled one of its `stat`), `None` elsewhere.
 pub fn thread_cpu_s() -> Option<f64> {
-    cpu_of("/proc/thread-self/stat")
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|t| t.split_whitespace().next()?.parse::<f64>().ok())
+        .map(|ns| ns * 1e-9)
+        .or_else(|| cpu_of("/proc/thread-self/stat"))
 }
 
 /// CPU seconds of the process (Linux), `None` elsewhere.
@@ -367,7 +392,11 @@ pub fn process_cpu_s() -> Option<f64> {
 }
 
 fn cpu_of(path: &str) -> Option<f64> {
-    let s = std::fs::read_to_string(path).ok()?;
+    cpu_fields(&std::fs::read_to_string(path).ok()?)
+}
+
+/// utime + stime of a `/proc/.../stat` line, seconds.
+fn cpu_fields(s: &str) -> Option<f64> {
     // Fields after the command name (which may hold spaces) in parentheses.
     let rest = &s[s.rfind(')')? + 2..];
     let f: Vec<&str> = rest.split_whitespace().collect();
@@ -406,6 +435,7 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
     }
     let start = Instant::now();
     let cpu_before = task_cpu();
+    let process_before = process_cpu_s();
     let nonce = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos())
@@ -519,6 +549,7 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
         stop.store(true, Ordering::Relaxed);
         return Err(e);
     }
+    let process_cpu_setup_s = process_before.zip(process_cpu_s()).map(|(a, b)| b - a);
     fleet_say(format!(
         "{n} vehicles, {n} guards, {} signed links{}",
         n * n,
@@ -567,7 +598,16 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
 
     // Sample the true tracks until every script is done.
     let mut truth: Vec<Vec<(f64, f64)>> = vec![Vec::new(); n];
+    // The threads' CPU, sampled every 2 s (reading /proc for a thousand threads costs CPU
+    // too): a thread that ends in between (a ground station's) keeps what it had used at
+    // the last sample.
+    let mut cpu_seen = task_cpu();
+    let mut samples = 0u64;
     while start.elapsed() < setup.limit && scripts.iter().any(|s| !s.is_finished()) {
+        samples += 1;
+        if samples.is_multiple_of(20) {
+            cpu_seen.extend(task_cpu());
+        }
         for (i, node) in nodes.iter().enumerate() {
             let st = node.sim.state();
             if st.armed || !truth[i].is_empty() {
@@ -582,7 +622,9 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
             setup.limit.as_secs_f64()
         ));
     }
-    let threads = thread_cpu_since(&cpu_before, &task_cpu());
+    cpu_seen.extend(task_cpu());
+    let threads = thread_cpu_since(&cpu_before, &cpu_seen);
+    let process_cpu_flight_s = process_before.zip(process_cpu_s()).map(|(a, b)| b - a);
     stop.store(true, Ordering::Relaxed);
     let results: Vec<(bool, bool)> = scripts
         .into_iter()
@@ -627,6 +669,8 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
         forgeries,
         wall_s: start.elapsed().as_secs_f64(),
         threads,
+        process_cpu_flight_s,
+        process_cpu_setup_s,
     })
 }
 

@@ -338,8 +338,9 @@ fn run_bench(sizes: &[usize], setup: &dyn Fn(usize, Option<usize>) -> FleetSetup
             .collect::<Vec<_>>()
             .join(" ")
     );
-    println!("| vehicles | wall s | process CPU s | per vehicle, CPU % of one core: guard loop (mean / max) | vehicle sim | links (all) | other | ticks/s configured | ticks/s worst guard | tick max us, worst | peak RSS MiB | patrols done |");
+    println!("| vehicles | wall s | process CPU s: all / until the patrols were done / set-up | per vehicle, CPU % of one core: guard loop (mean / max) | vehicle sim | links (all) | other | ticks/s configured | ticks/s worst guard | tick max us, worst | peak RSS MiB | patrols done |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let opt = |x: Option<f64>| x.map_or("n/a".to_string(), |v| format!("{v:.2}"));
     let mut ok = true;
     for &n in sizes {
         let s = setup(n, None);
@@ -386,9 +387,11 @@ fn run_bench(sizes: &[usize], setup: &dyn Fn(usize, Option<usize>) -> FleetSetup
         ok &= done == n;
         let th = run.threads;
         println!(
-            "| {n} | {:.1} | {} | {g_mean:.2} / {g_max:.2} | {:.2} | {:.2} | {:.2} | {hz:.0} | {worst:.2} | {tick_max:.0} | {} | {done}/{n} |",
+            "| {n} | {:.1} | {} / {} / {} | {g_mean:.2} / {g_max:.2} | {:.2} | {:.2} | {:.2} | {hz:.0} | {worst:.2} | {tick_max:.0} | {} | {done}/{n} |",
             run.wall_s,
-            cpu.map_or("n/a".to_string(), |c| format!("{c:.2}")),
+            opt(cpu),
+            opt(run.process_cpu_flight_s),
+            opt(run.process_cpu_setup_s),
             pct(th.sims),
             pct(th.links),
             pct(th.other),
