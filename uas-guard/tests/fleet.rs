@@ -2,7 +2,7 @@
 //! every link signed with its own key. With one compromised node, no forged position report
 //! and no command of it reaches another vehicle, every other guard detects it (P11 alarm and
 //! the fleet links' drop counters), and the genuine vehicles finish their patrol. Loopback
-//! only; the simulated clock runs ten times faster.
+//! only; the simulated clock runs eight times faster (as in the attack suite's tests).
 
 #[path = "../examples/secure_patrol/client.rs"]
 mod client;
@@ -28,7 +28,7 @@ fn fly(compromised: Option<usize>) -> FleetRun {
         config: scenario::Config::load(&path).expect("examples/secure_patrol.toml"),
         vehicles: 3,
         compromised,
-        speedup: 10.0,
+        speedup: 8.0,
         limit: Duration::from_secs(150),
     };
     let (tx, _rx) = mpsc::channel();
