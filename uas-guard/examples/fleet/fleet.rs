@@ -463,6 +463,13 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
     let write_key = |name: &str, pass: &str| -> Result<PathBuf, String> {
         let p = key_dir.join(name);
         std::fs::write(&p, pass).map_err(|e| format!("{}: {e}", p.display()))?;
+        // Readable by us only, as a key file should be (the guard warns otherwise).
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o600))
+                .map_err(|e| format!("{}: {e}", p.display()))?;
+        }
         Ok(p)
     };
 

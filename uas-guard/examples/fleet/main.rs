@@ -309,10 +309,10 @@ fn write_svg(path: &Path, run: &FleetRun) -> std::io::Result<()> {
         .vehicles
         .iter()
         .filter_map(|v| {
+            // Where the guard's track was when its P11 alarm rose.
             let t = v.p11_alarm_at()?;
-            let i = ((t * 10.0) as usize).min(v.truth.len().checked_sub(1)?);
-            let (lat, lon) = v.truth.get(i).copied()?;
-            Some((lat, lon, format!("{}: P11", fleet::tag(v.index))))
+            let p = v.report.track.iter().find(|p| p.t >= t)?;
+            Some((p.lat, p.lon, format!("{}: P11", fleet::tag(v.index))))
         })
         .collect();
     let plot = svg::Plot {
