@@ -344,6 +344,9 @@ fn guard_started_in_flight_breaks_the_initial_assumption() {
     while Instant::now() < end && v.state().mode != copter_mode::LAND {
         c.pump(Duration::from_millis(100));
     }
+    // The vehicle acknowledges in the step it changes mode; give the guard a few of its ticks
+    // to read the ack before it stops (on a loaded machine the mode can be seen here first).
+    c.pump(Duration::from_millis(500));
     stop.store(true, Ordering::Relaxed);
     let r = handle.join().unwrap();
     let f = r.failsafe.expect("a failsafe");
