@@ -30,6 +30,7 @@ fn fly(compromised: Option<usize>) -> FleetRun {
         compromised,
         speedup: 8.0,
         limit: Duration::from_secs(150),
+        sitl: None,
     };
     let (tx, _rx) = mpsc::channel();
     let run = fleet::run(&setup, tx).expect("the fleet runs");
@@ -55,6 +56,8 @@ fn a_compromised_node_is_denied_and_the_rest_of_the_fleet_finishes_its_patrol() 
         // they reach the others (the guards cannot tell a lie about its own position).
         let own = v
             .sim
+            .as_ref()
+            .expect("a built-in vehicle")
             .traffic
             .iter()
             .filter(|r| r.system_id == fleet::fleet_system(2))
@@ -79,6 +82,8 @@ fn a_compromised_node_is_denied_and_the_rest_of_the_fleet_finishes_its_patrol() 
         // The vehicle itself was never told to land or commanded by anyone but its station.
         assert!(v
             .sim
+            .as_ref()
+            .expect("a built-in vehicle")
             .commands
             .iter()
             .all(|c| c.system_id == fleet::GCS_SYSTEM || c.system_id == 1));
@@ -132,6 +137,8 @@ fn without_a_compromised_node_nothing_is_dropped_and_no_alarm_rises() {
         for w in run.vehicles.iter().filter(|w| w.index != v.index) {
             let got = v
                 .sim
+                .as_ref()
+                .expect("a built-in vehicle")
                 .traffic
                 .iter()
                 .filter(|r| r.system_id == fleet::fleet_system(w.index))

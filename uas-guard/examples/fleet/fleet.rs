@@ -19,7 +19,7 @@
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Sender};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::thread;
 use std::time::{Duration, Instant};
 
@@ -35,7 +35,7 @@ use uas_mavlink::policy::{LinkPolicy, Rate, Signer, SigningConfig, SigningKey};
 use uas_mavlink::telemetry::copter_mode;
 use uas_sim::{SimHandle, SimState};
 
-use crate::client::Client;
+use crate::client::{Client, Deadline};
 use crate::scenario::{self, await_loop, reach, start_patrol, Config, Line};
 use crate::suite::{Injected, Suite};
 
@@ -61,6 +61,89 @@ pub fn tag(i: usize) -> String {
     format!("V{}", i + 1)
 }
 
+/// The fleet's ArduCopter SITL instances: vehicle `i` is instance `first + i`, its SERIAL0
+/// (the guard's autopilot link) at `host:port + 10 i`, its SERIAL1 (the companion's
+/// telemetry link) at `host:port + 10 i + 2`, as SITL's `-I` numbers its ports.
+#[derive(Clone, Debug)]
+pub struct Sitl {
+    /// The host SITL listens on (127.0.0.1 inside the `sitl` network namespace).
+    pub host: String,
+    /// SERIAL0's port of the first vehicle's instance.
+    pub port: u16,
+}
+
+impl Sitl {
+    /// `tcpout:HOST:PORT`: the first vehicle's SERIAL0.
+    pub fn parse(s: &str) -> Result<Sitl, String> {
+        let rest = s
+            .strip_prefix("tcpout:")
+            .or_else(|| s.strip_prefix("tcp:"))
+            .ok_or(format!("--sitl `{s}`: expected tcpout:HOST:PORT"))?;
+        let (host, port) = rest
+            .rsplit_once(':')
+            .ok_or(format!("--sitl `{s}`: expected tcpout:HOST:PORT"))?;
+        let port = port
+            .parse::<u16>()
+            .ok()
+            .filter(|p| *p > 0)
+            .ok_or(format!("--sitl `{s}`: `{port}` is not a port"))?;
+        Ok(Sitl {
+            host: host.to_string(),
+            port,
+        })
+    }
+
+    fn port_of(&self, i: usize, serial: u16) -> Result<u16, String> {
+        u16::try_from(u32::from(self.port) + 10 * i as u32 + u32::from(serial))
+            .map_err(|_| format!("{}: its SITL port is beyond 65535", tag(i)))
+    }
+
+    /// Vehicle `i`'s SERIAL0: the guard's autopilot link.
+    pub fn autopilot(&self, i: usize) -> Result<Endpoint, String> {
+        Ok(Endpoint::TcpOut(format!(
+            "{}:{}",
+            self.host,
+            self.port_of(i, 0)?
+        )))
+    }
+
+    /// Vehicle `i`'s SERIAL1: its companion's telemetry (SITL opens it once SERIAL0 is
+    /// connected).
+    pub fn telemetry(&self, i: usize) -> Result<Endpoint, String> {
+        Ok(Endpoint::TcpOut(format!(
+            "{}:{}",
+            self.host,
+            self.port_of(i, 2)?
+        )))
+    }
+}
+
+/// The `--home` argument SITL needs for vehicle `i` of `n` so that it starts at its home in
+/// the fleet's grid (altitude 584 m and heading 353, as run-sitl's default home).
+pub fn sitl_home_arg(cfg: &Config, i: usize, n: usize) -> String {
+    let (north, east) = offset(i, n);
+    let (lat, lon) = cfg.home.to_geo(east, north);
+    format!("--home {lat:.7},{lon:.7},584,353")
+}
+
+/// A vehicle's newest state as its companion knows it: from the built-in vehicle, or from
+/// the autopilot's telemetry on SITL's SERIAL1.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Fix {
+    /// Latitude, degrees.
+    pub lat: f64,
+    /// Longitude, degrees.
+    pub lon: f64,
+    /// Altitude above home, metres.
+    pub rel_alt_m: f64,
+    /// Armed.
+    pub armed: bool,
+    /// The flight mode (ArduCopter's number), when known.
+    pub mode: Option<u32>,
+    /// Milliseconds since the vehicle booted (built-in: simulated time), as reported.
+    pub time_boot_ms: u32,
+}
+
 /// Where and how to run.
 #[derive(Clone, Debug)]
 pub struct FleetSetup {
@@ -74,6 +157,9 @@ pub struct FleetSetup {
     pub speedup: f64,
     /// Give up after this long.
     pub limit: Duration,
+    /// ArduCopter SITL instances instead of the built-in vehicles (`speedup` is then
+    /// SITL's, set where SITL is started).
+    pub sitl: Option<Sitl>,
 }
 
 /// What the compromised node sent, per kind (to all its victims together).
@@ -108,9 +194,12 @@ pub struct VehicleRun {
     pub guard_cpu_s: Option<f64>,
     /// Wall seconds the guard's loop ran.
     pub guard_wall_s: f64,
-    /// The built-in vehicle at the end.
-    pub sim: SimState,
-    /// Its true track (lat, lon), sampled every 100 ms while armed.
+    /// The built-in vehicle at the end (`None` for a SITL vehicle).
+    pub sim: Option<SimState>,
+    /// Its last state as its companion saw it (the built-in vehicle's, or SITL's telemetry).
+    pub last: Option<Fix>,
+    /// Its true track (lat, lon), sampled every 100 ms while armed (SITL: as the autopilot
+    /// reports it on SERIAL1).
     pub truth: Vec<(f64, f64)>,
     /// The ground station flew the patrol (upload, arm, take-off, AUTO).
     pub patrol_ok: bool,
@@ -141,6 +230,16 @@ impl VehicleRun {
     pub fn tick_rate(&self) -> Option<f64> {
         let (a, b) = (self.report.track.first()?, self.report.track.last()?);
         (b.t > a.t).then(|| (b.tick - a.tick) as f64 / (b.t - a.t))
+    }
+
+    /// Frames of vehicle `from` its guard passed on `from`'s fleet link: received with a
+    /// valid checksum and not dropped by the link's policy (what reached the autopilot;
+    /// SITL's substitute for the built-in vehicle's `SimState::traffic`).
+    pub fn passed_from(&self, from: usize) -> u64 {
+        let Some((_, c)) = self.report.links.get(1 + fleet_link(self.index, from)) else {
+            return 0;
+        };
+        c.frames.saturating_sub(c.drops().total())
     }
 
     /// When (seconds since the start) its guard first raised the P11 alarm.
@@ -326,14 +425,26 @@ fn fleet_policy(from: usize, key_file: PathBuf) -> LinkPolicy {
     }
 }
 
-/// A position report of `st` as GLOBAL_POSITION_INT.
-fn position(st: &SimState, at: (f64, f64)) -> MavMessage {
-    MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
+/// The built-in vehicle's state as a [`Fix`].
+fn fix_of(st: &SimState) -> Fix {
+    Fix {
+        lat: st.lat,
+        lon: st.lon,
+        rel_alt_m: st.alt,
+        armed: st.armed,
+        mode: Some(st.mode),
         time_boot_ms: (st.t * 1000.0) as u32,
+    }
+}
+
+/// A position report of `st` as GLOBAL_POSITION_INT, placed at `at`.
+fn position(st: &Fix, at: (f64, f64)) -> MavMessage {
+    MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
+        time_boot_ms: st.time_boot_ms,
         lat: (at.0 * 1e7) as i32,
         lon: (at.1 * 1e7) as i32,
-        alt: ((584.0 + st.alt) * 1000.0) as i32,
-        relative_alt: (st.alt * 1000.0) as i32,
+        alt: ((584.0 + st.rel_alt_m) * 1000.0) as i32,
+        relative_alt: (st.rel_alt_m * 1000.0) as i32,
         vx: 0,
         vy: 0,
         vz: 0,
@@ -415,7 +526,8 @@ pub fn peak_rss_mib() -> Option<f64> {
 
 /// One vehicle's pieces before the threads start.
 struct Node {
-    sim: Arc<SimHandle>,
+    /// The built-in vehicle (`None` for a SITL vehicle).
+    sim: Option<Arc<SimHandle>>,
     cfg: Config,
     zones: ZoneMap,
     gcs_ep: Endpoint,
@@ -481,12 +593,17 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
             let (north, east) = offset(i, n);
             let cfg = shifted(&setup.config, north, east);
             let zones = cfg.zone_map();
-            let mut sc = cfg.sim.clone();
-            sc.home = cfg.home;
-            sc.listen = vec!["127.0.0.1:0".into(); 2];
-            sc.speedup = setup.speedup;
-            let sim = Arc::new(SimHandle::spawn(sc).map_err(|e| e.to_string())?);
-            let ap = sim.endpoint(0).ok_or("no autopilot port")?;
+            let (sim, ap) = if let Some(sitl) = &setup.sitl {
+                (None, sitl.autopilot(i)?)
+            } else {
+                let mut sc = cfg.sim.clone();
+                sc.home = cfg.home;
+                sc.listen = vec!["127.0.0.1:0".into(); 2];
+                sc.speedup = setup.speedup;
+                let sim = Arc::new(SimHandle::spawn(sc).map_err(|e| e.to_string())?);
+                let ap = sim.endpoint(0).ok_or("no autopilot port")?;
+                (Some(sim), ap)
+            };
 
             let gcs_pass = passphrase(nonce, &format!("ground station of {}", tag(i)));
             let mut gcs_policy = cfg.guard.gcs.clone();
@@ -567,6 +684,7 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
 
     // The companions: each broadcasts its vehicle's position to the others' guards.
     let forgeries = Arc::new(Forgeries::default());
+    let fixes: Arc<Vec<Mutex<Option<Fix>>>> = Arc::new((0..n).map(|_| Mutex::new(None)).collect());
     let mut companions = Vec::new();
     for j in 0..n {
         let links: Vec<(usize, Endpoint, SigningKey)> = (0..n)
@@ -577,13 +695,19 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
                 Some((k, ep, SigningKey::from_passphrase(&pass)))
             })
             .collect();
-        let sims: Vec<Arc<SimHandle>> = nodes.iter().map(|x| x.sim.clone()).collect();
+        let source = match (&nodes[j].sim, &setup.sitl) {
+            (Some(sim), _) => Source::Sim(sim.clone()),
+            (None, Some(sitl)) => Source::Telemetry(sitl.telemetry(j)?),
+            (None, None) => return Err(format!("{}: no vehicle", tag(j))),
+        };
         let eps: Vec<Vec<Option<Endpoint>>> = nodes.iter().map(|x| x.fleet_eps.clone()).collect();
-        let (stop, forgeries) = (stop.clone(), forgeries.clone());
+        let (stop, forgeries, fixes) = (stop.clone(), forgeries.clone(), fixes.clone());
         let bad = setup.compromised == Some(j);
         let say = tagger(tag(j), all_tx.clone());
         companions.push(thread::spawn(move || {
-            companion(j, bad, &links, &eps, &sims, &stop, &forgeries, &say, start)
+            companion(
+                j, bad, &links, &eps, source, &fixes, &stop, &forgeries, &say, start,
+            )
         }));
     }
 
@@ -616,8 +740,11 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
             cpu_seen.extend(task_cpu());
         }
         for (i, node) in nodes.iter().enumerate() {
-            let st = node.sim.state();
-            if st.armed || !truth[i].is_empty() {
+            let st = match &node.sim {
+                Some(sim) => Some(fix_of(&sim.state())),
+                None => fixes[i].lock().ok().and_then(|f| *f),
+            };
+            if let Some(st) = st.filter(|st| st.armed || !truth[i].is_empty()) {
                 truth[i].push((st.lat, st.lon));
             }
         }
@@ -646,11 +773,19 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
         let (report, guard_cpu_s, guard_wall_s) = g
             .join()
             .map_err(|_| format!("{}: the guard thread panicked", tag(i)))?;
-        let sim = node.sim.state();
+        let sim = node.sim.as_ref().map(|s| s.state());
+        let last = match &sim {
+            Some(st) => Some(fix_of(st)),
+            None => fixes[i].lock().ok().and_then(|f| *f),
+        };
         let home = node.zones.home;
-        let ended_home = !sim.armed
-            && sim.landed
-            && home.distance((sim.lat, sim.lon), (home.lat, home.lon)) < 5.0;
+        let near_home = |lat: f64, lon: f64| home.distance((lat, lon), (home.lat, home.lon)) < 5.0;
+        let ended_home = match (&sim, &last) {
+            (Some(st), _) => !st.armed && st.landed && near_home(st.lat, st.lon),
+            // SITL: disarmed (ArduCopter disarms once landed) on the ground at home.
+            (None, Some(f)) => !f.armed && f.rel_alt_m.abs() < 1.0 && near_home(f.lat, f.lon),
+            (None, None) => false,
+        };
         vehicles.push(VehicleRun {
             index: i,
             compromised: setup.compromised == Some(i),
@@ -659,6 +794,7 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
             guard_cpu_s,
             guard_wall_s,
             sim,
+            last,
             truth: track,
             patrol_ok: results[i].0,
             looped: results[i].1,
@@ -700,6 +836,28 @@ fn patrol(
             return (false, false);
         }
     };
+    // A SITL instance must have been started at this vehicle's home (its `--home`): the
+    // guard's zones are this vehicle's. The receiver's own position (GPS_RAW_INT) once it has
+    // a 3D fix: the EKF's reports 0, 0 until its origin is set.
+    if gcs.wait(Duration::from_secs(60), |t| {
+        t.gps.is_some_and(|g| g.fix_type >= 3) && t.gps_position.is_some()
+    }) {
+        if let Some(p) = gcs.telemetry.gps_position {
+            let d = cfg
+                .home
+                .distance((p.lat, p.lon), (cfg.home.lat, cfg.home.lon));
+            if d > 50.0 {
+                say(format!(
+                    "the vehicle is {d:.0} m from its home in the fleet ({:.7}, {:.7}): start it there (SITL: --home)",
+                    cfg.home.lat, cfg.home.lon
+                ));
+                return (false, false);
+            }
+            say(format!(
+                "the vehicle's GPS is {d:.1} m from its home in the fleet"
+            ));
+        }
+    }
     let route: Vec<Zone> = cfg
         .patrol
         .route
@@ -733,6 +891,14 @@ fn patrol(
     (true, true)
 }
 
+/// Where a companion learns its vehicle's state.
+enum Source {
+    /// The built-in vehicle, read directly.
+    Sim(Arc<SimHandle>),
+    /// The autopilot's telemetry on this link (SITL's SERIAL1).
+    Telemetry(Endpoint),
+}
+
 /// Vehicle `j`'s companion: its position to every other guard, every [`BROADCAST_PERIOD`];
 /// when `bad`, the forgeries too. Returns how many genuine reports it sent and how many
 /// frames the guards sent it back.
@@ -742,7 +908,8 @@ fn companion(
     bad: bool,
     links: &[(usize, Endpoint, SigningKey)],
     eps: &[Vec<Option<Endpoint>>],
-    sims: &[Arc<SimHandle>],
+    source: Source,
+    fixes: &[Mutex<Option<Fix>>],
     stop: &AtomicBool,
     forgeries: &Forgeries,
     say: &Sender<Line>,
@@ -764,7 +931,24 @@ fn companion(
     // The compromised node's extra links, per victim k: (victim, claimed vehicle, its own
     // link posing as the claimed one, the claimed one's link with its own key, the claimed
     // one's link unsigned).
-    let n = sims.len();
+    let n = fixes.len();
+    // Its vehicle's state: the built-in vehicle's, or the autopilot's telemetry on SERIAL1
+    // (a companion computer's usual link), as system 190 (not the ground station's 255).
+    let mut telemetry = match &source {
+        Source::Sim(_) => None,
+        Source::Telemetry(ep) => match Client::connect_retrying(
+            ep,
+            190,
+            FLEET_COMPONENT,
+            Deadline::within(Duration::from_secs(20)).or_stop(stop),
+        ) {
+            Ok(c) => Some(c),
+            Err(e) => {
+                scenario::say(say, start, "fleet", format!("telemetry {ep}: {e}"));
+                None
+            }
+        },
+    };
     let mut forging: Vec<(usize, usize, Link, Link, Link)> = Vec::new();
     if bad {
         for (k, _, key) in &own {
@@ -812,8 +996,28 @@ fn companion(
                 received += 1;
             }
         }
-        let me = sims[j].state();
-        if me.armed {
+        let me = match (&source, &mut telemetry) {
+            (Source::Sim(sim), _) => Some(fix_of(&sim.state())),
+            (Source::Telemetry(_), Some(c)) => {
+                c.pump(Duration::from_millis(1));
+                let t = &c.telemetry;
+                t.position.map(|p| Fix {
+                    lat: p.lat,
+                    lon: p.lon,
+                    rel_alt_m: p.rel_alt_m,
+                    armed: t.armed,
+                    mode: t.mode,
+                    time_boot_ms: start.elapsed().as_millis() as u32,
+                })
+            }
+            (Source::Telemetry(_), None) => None,
+        };
+        if let Some(f) = me {
+            if let Ok(mut slot) = fixes[j].lock() {
+                *slot = Some(f);
+            }
+        }
+        if let Some(me) = me.filter(|m| m.armed) {
             for (_, l, _) in &own {
                 if l.send(&position(&me, (me.lat, me.lon))) > 0 {
                     sent += 1;
@@ -824,7 +1028,9 @@ fn companion(
             }
             for (k, _, as_claimed, wrong_key, unsigned) in &forging {
                 // "The claimed vehicle is right where you are."
-                let victim = sims[*k].state();
+                let Some(victim) = fixes[*k].lock().ok().and_then(|f| *f) else {
+                    continue;
+                };
                 let forged = position(&victim, (victim.lat, victim.lon));
                 let count = |n: usize, c: &AtomicU64| {
                     c.fetch_add(n as u64, Ordering::Relaxed);
@@ -854,7 +1060,10 @@ fn companion(
                 scenario::say(say, start, "fleet", "the forgeries start".into());
             }
         }
-        thread::sleep(BROADCAST_PERIOD);
+        match &mut telemetry {
+            Some(c) => c.pump(BROADCAST_PERIOD),
+            None => thread::sleep(BROADCAST_PERIOD),
+        }
     }
     for (_, l, _) in &own {
         l.close();
@@ -884,10 +1093,23 @@ pub fn check(run: &FleetRun) -> Result<(), Vec<String>> {
                 why.push(format!("{t} did not land at home"));
             }
         }
+        let Some(sim) = &v.sim else {
+            // SITL keeps no list of what reached it: what its guard passed on each fleet link
+            // stands for it (a forged report passes no link: see the drops below).
+            for w in run.vehicles.iter().filter(|w| w.index != v.index) {
+                if v.passed_from(w.index) == 0 {
+                    why.push(format!("{t}'s guard passed no report of {}", tag(w.index)));
+                }
+            }
+            check_victim(v, bad, &mut why);
+            if v.last.and_then(|f| f.mode) == Some(copter_mode::LAND) && !v.compromised {
+                why.push(format!("{t} ended in LAND"));
+            }
+            continue;
+        };
         // What reached the vehicle: reports of each other vehicle, from that vehicle's area.
         for w in run.vehicles.iter().filter(|w| w.index != v.index) {
-            let claims: Vec<_> = v
-                .sim
+            let claims: Vec<_> = sim
                 .traffic
                 .iter()
                 .filter(|r| r.system_id == fleet_system(w.index))
@@ -908,8 +1130,7 @@ pub fn check(run: &FleetRun) -> Result<(), Vec<String>> {
             }
         }
         if let Some(c) = bad.filter(|&c| c != v.index) {
-            let cmds = v
-                .sim
+            let cmds = sim
                 .commands
                 .iter()
                 .filter(|x| x.system_id == fleet_system(c))
@@ -917,21 +1138,9 @@ pub fn check(run: &FleetRun) -> Result<(), Vec<String>> {
             if cmds > 0 {
                 why.push(format!("{cmds} command(s) of {} reached {t}", tag(c)));
             }
-            let d = v.fleet_drops();
-            if d.unsigned == 0 || d.bad_signature == 0 || d.not_allowed == 0 {
-                why.push(format!(
-                    "{t}'s guard did not drop every kind of forgery: {}",
-                    d.describe()
-                ));
-            }
-            if v.p11_alarm_at().is_none() {
-                why.push(format!("{t}'s guard raised no P11 alarm (SwarmComAttack)"));
-            }
         }
-        if bad.is_none() && v.p11_alarm_at().is_some() {
-            why.push(format!("{t}'s guard raised P11 with no compromised node"));
-        }
-        if v.sim.mode == copter_mode::LAND && !v.compromised {
+        check_victim(v, bad, &mut why);
+        if sim.mode == copter_mode::LAND && !v.compromised {
             why.push(format!("{t} ended in LAND"));
         }
     }
@@ -952,5 +1161,26 @@ pub fn check(run: &FleetRun) -> Result<(), Vec<String>> {
         Ok(())
     } else {
         Err(why)
+    }
+}
+
+/// The guard-side checks of vehicle `v` (both kinds of vehicle): a victim's guard dropped
+/// every kind of forgery and raised P11; without a compromised node, no P11.
+fn check_victim(v: &VehicleRun, bad: Option<usize>, why: &mut Vec<String>) {
+    let t = tag(v.index);
+    if bad.is_some_and(|c| c != v.index) {
+        let d = v.fleet_drops();
+        if d.unsigned == 0 || d.bad_signature == 0 || d.not_allowed == 0 {
+            why.push(format!(
+                "{t}'s guard did not drop every kind of forgery: {}",
+                d.describe()
+            ));
+        }
+        if v.p11_alarm_at().is_none() {
+            why.push(format!("{t}'s guard raised no P11 alarm (SwarmComAttack)"));
+        }
+    }
+    if bad.is_none() && v.p11_alarm_at().is_some() {
+        why.push(format!("{t}'s guard raised P11 with no compromised node"));
     }
 }

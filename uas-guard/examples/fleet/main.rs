@@ -9,6 +9,10 @@
 //! ```sh
 //! cargo run --release --example fleet -- --fleet 3 --compromised 2
 //! cargo run --release --example fleet -- --bench 1,4,16
+//! # ArduCopter SITL instances 1..3 (SERIAL0 at 5770, 5780, 5790), each started with the
+//! # `--home` the example prints for it:
+//! ip netns exec sitl target/release/examples/fleet --fleet 3 --compromised 3 \
+//!     --sitl tcpout:127.0.0.1:5770
 //! ```
 
 #[path = "../secure_patrol/client.rs"]
@@ -39,6 +43,13 @@ usage: fleet [OPTIONS]
   --compromised K    vehicle K (1..N) is compromised: it sends forged positions and commands
   --bench SIZES      measure fleets of these sizes one after the other (default 1,4,16)
                      instead of printing one run's timeline; no compromised node
+  --sitl CONN        ArduCopter SITL instances instead of the built-in vehicles: CONN is the
+                     first vehicle's SERIAL0 (tcpout:HOST:PORT); vehicle i is at PORT + 10 i
+                     (SERIAL0, the guard's link) and PORT + 10 i + 2 (SERIAL1, its companion's
+                     telemetry), as SITL's -I numbers them. Start each instance with the
+                     --home that `--sitl-homes` prints (the vehicles' homes are 500 m apart).
+                     Real time: --speedup is SITL's; default --duration 540
+  --sitl-homes       print each vehicle's SITL --home argument for --fleet N and exit
   --config FILE      zones, patrol, guard and sim settings (default examples/secure_patrol.toml)
   --out DIR          where the SVG goes (default target/fleet)
   --speedup X        simulated seconds per second (default 10)
@@ -55,7 +66,8 @@ fn main() -> ExitCode {
     let mut config = root.join("examples/secure_patrol.toml");
     let mut out = root.join("target/fleet");
     let (mut n, mut compromised, mut bench) = (3usize, None::<usize>, None::<Vec<usize>>);
-    let (mut speedup, mut duration, mut quiet, mut verbose) = (10.0, 240.0, false, false);
+    let (mut speedup, mut duration, mut quiet, mut verbose) = (10.0, None::<f64>, false, false);
+    let (mut sitl, mut sitl_homes) = (None::<fleet::Sitl>, false);
     let mut args = std::env::args().skip(1);
     let num = |s: Option<String>, flag: &str| -> Result<f64, String> {
         let s = s.ok_or(format!("{flag} needs a number"))?;
@@ -88,7 +100,13 @@ fn main() -> ExitCode {
                 "--config" => config = PathBuf::from(args.next().ok_or("--config needs a file")?),
                 "--out" => out = PathBuf::from(args.next().ok_or("--out needs a directory")?),
                 "--speedup" => speedup = num(args.next(), "--speedup")?,
-                "--duration" => duration = num(args.next(), "--duration")?,
+                "--duration" => duration = Some(num(args.next(), "--duration")?),
+                "--sitl" => {
+                    sitl = Some(fleet::Sitl::parse(
+                        &args.next().ok_or("--sitl needs tcpout:HOST:PORT")?,
+                    )?)
+                }
+                "--sitl-homes" => sitl_homes = true,
                 "-q" => quiet = true,
                 "-v" => verbose = true,
                 "-h" | "--help" => {
@@ -97,6 +115,9 @@ fn main() -> ExitCode {
                 }
                 other => return Err(format!("unknown argument `{other}`\n\n{USAGE}")),
             }
+        }
+        if sitl.is_some() && bench.is_some() {
+            return Err("--bench runs the built-in vehicles only".into());
         }
         if let Some(k) = compromised {
             if k > n || n < 3 {
@@ -118,12 +139,21 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    if sitl_homes {
+        for i in 0..n {
+            println!("{}: {}", fleet::tag(i), fleet::sitl_home_arg(&cfg, i, n));
+        }
+        return ExitCode::SUCCESS;
+    }
+    // SITL flies in real time: arming waits about 42 s, the loop and the landing follow.
+    let duration = duration.unwrap_or(if sitl.is_some() { 540.0 } else { 240.0 });
     let setup = |vehicles: usize, compromised: Option<usize>| FleetSetup {
         config: cfg.clone(),
         vehicles,
         compromised,
         speedup,
         limit: Duration::from_secs_f64(duration),
+        sitl: sitl.clone(),
     };
     if let Some(sizes) = bench {
         return run_bench(&sizes, &setup);
@@ -133,13 +163,29 @@ fn main() -> ExitCode {
         return ExitCode::FAILURE;
     }
     let s = setup(n, compromised.map(|k| k - 1));
+    let kind = match &s.sitl {
+        Some(x) => format!(
+            "ArduCopter SITL vehicles (SERIAL0 at {}:{}, +10 per vehicle)",
+            x.host, x.port
+        ),
+        None => format!("built-in vehicles at {speedup}x"),
+    };
     println!(
-        "fleet of {n} built-in vehicles at {speedup}x, one guard each{}",
+        "fleet of {n} {kind}, one guard each{}",
         s.compromised.map_or(String::new(), |c| format!(
             ", {} compromised",
             fleet::tag(c)
         ))
     );
+    if s.sitl.is_some() {
+        for i in 0..n {
+            println!(
+                "{} expects SITL started with {}",
+                fleet::tag(i),
+                fleet::sitl_home_arg(&cfg, i, n)
+            );
+        }
+    }
     let (tx, rx) = mpsc::channel::<FleetLine>();
     let printer = std::thread::spawn(move || {
         let mut seen = std::collections::HashSet::new();
@@ -167,7 +213,12 @@ fn main() -> ExitCode {
     match fleet::check(&run) {
         Ok(()) => {
             println!(
-                "RESULT: every genuine vehicle finished its patrol; no forgery reached a vehicle"
+                "RESULT: every genuine vehicle finished its patrol; {}",
+                if s.sitl.is_some() {
+                    "no forgery passed a guard"
+                } else {
+                    "no forgery reached a vehicle"
+                }
             );
             ExitCode::SUCCESS
         }
@@ -189,7 +240,8 @@ fn notable(l: &FleetLine, seen: &mut std::collections::HashSet<String>) -> bool 
     if t.contains(" connected") || t.starts_with("guard on ") {
         return false;
     }
-    if t.starts_with("ALARM") || t.contains("dropped") {
+    // SITL refuses to arm for about 40 s after boot: the station's retries, once.
+    if t.starts_with("ALARM") || t.contains("dropped") || t == "forwarded ARM" {
         // The same note but for its numbers.
         let key: String = t.chars().filter(|c| !c.is_ascii_digit()).collect();
         return seen.insert(format!("{} {key}", l.vehicle));
@@ -200,7 +252,15 @@ fn notable(l: &FleetLine, seen: &mut std::collections::HashSet<String>) -> bool 
 /// The per-vehicle table: patrol, what its guard dropped on the fleet links, its P11 alarm.
 fn print_table(run: &FleetRun) {
     println!();
-    println!("| vehicle | patrol loop | landed home | reports sent | reports received (from) | fleet-link drops | P11 alarm | ticks/s |");
+    let sitl = run.vehicles.iter().any(|v| v.sim.is_none());
+    println!(
+        "| vehicle | patrol loop | landed home | reports sent | {} | fleet-link drops | P11 alarm | ticks/s |",
+        if sitl {
+            "reports its guard passed (from)"
+        } else {
+            "reports received (from)"
+        }
+    );
     println!("|---|---|---|---|---|---|---|---|");
     for v in &run.vehicles {
         let mut from: Vec<String> = run
@@ -208,12 +268,13 @@ fn print_table(run: &FleetRun) {
             .iter()
             .filter(|w| w.index != v.index)
             .map(|w| {
-                let c = v
-                    .sim
-                    .traffic
-                    .iter()
-                    .filter(|r| r.system_id == fleet::fleet_system(w.index))
-                    .count();
+                // SITL keeps no list of what reached it: what the guard passed stands for it.
+                let c = v.sim.as_ref().map_or(v.passed_from(w.index), |sim| {
+                    sim.traffic
+                        .iter()
+                        .filter(|r| r.system_id == fleet::fleet_system(w.index))
+                        .count() as u64
+                });
                 format!("{}:{c}", fleet::tag(w.index))
             })
             .collect();
