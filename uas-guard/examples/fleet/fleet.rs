@@ -756,6 +756,28 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
             setup.limit.as_secs_f64()
         ));
     }
+    // SITL: the companions' telemetry (SERIAL1, heartbeats at 1 Hz) may not show the
+    // disarm the ground stations saw yet: wait for it a little before the companions stop.
+    if setup.sitl.is_some() {
+        let t0 = Instant::now();
+        let disarmed =
+            |f: &Mutex<Option<Fix>>| f.lock().ok().and_then(|f| *f).is_none_or(|f| !f.armed);
+        while t0.elapsed() < Duration::from_secs(5) && !fixes.iter().all(disarmed) {
+            thread::sleep(Duration::from_millis(100));
+        }
+        for (i, f) in fixes.iter().enumerate() {
+            if let Some(f) = f.lock().ok().and_then(|f| *f) {
+                let home = nodes[i].zones.home;
+                fleet_say(format!(
+                    "{} at the end: {}, {:.1} m above and {:.1} m from home",
+                    tag(i),
+                    if f.armed { "armed" } else { "disarmed" },
+                    f.rel_alt_m,
+                    home.distance((f.lat, f.lon), (home.lat, home.lon))
+                ));
+            }
+        }
+    }
     cpu_seen.extend(task_cpu());
     let threads = thread_cpu_since(&cpu_before, &cpu_seen);
     let process_cpu_flight_s = process_before.zip(process_cpu_s()).map(|(a, b)| b - a);
