@@ -697,8 +697,17 @@ pub fn run(setup: &FleetSetup, lines: Sender<FleetLine>) -> Result<FleetRun, Str
             .collect();
         let source = match (&nodes[j].sim, &setup.sitl) {
             (Some(sim), _) => Source::Sim(sim.clone()),
-            (None, Some(sitl)) => Source::Telemetry(sitl.telemetry(j)?),
-            (None, None) => return Err(format!("{}: no vehicle", tag(j))),
+            (None, Some(sitl)) => match sitl.telemetry(j) {
+                Ok(ep) => Source::Telemetry(ep),
+                Err(e) => {
+                    stop.store(true, Ordering::Relaxed);
+                    return Err(e);
+                }
+            },
+            (None, None) => {
+                stop.store(true, Ordering::Relaxed);
+                return Err(format!("{}: no vehicle", tag(j)));
+            }
         };
         let eps: Vec<Vec<Option<Endpoint>>> = nodes.iter().map(|x| x.fleet_eps.clone()).collect();
         let (stop, forgeries, fixes) = (stop.clone(), forgeries.clone(), fixes.clone());
